@@ -1,0 +1,1 @@
+//! asm crate (under construction).
