@@ -13,3 +13,6 @@
 
 pub mod am2901;
 pub mod am2910;
+pub mod image;
+pub mod microword;
+mod mnemonic;
