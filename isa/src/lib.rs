@@ -14,5 +14,6 @@
 pub mod am2901;
 pub mod am2910;
 pub mod image;
+pub mod machine;
 pub mod microword;
 mod mnemonic;
