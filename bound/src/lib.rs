@@ -1,0 +1,1 @@
+//! Static worst-case cycle bounds (under construction).
