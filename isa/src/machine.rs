@@ -16,6 +16,9 @@
 //!   [`MachineConfig::table_latency`] cycles.
 //! * [`Timer`]: the iteration timer (Am9513-class counter in a single-shot reload mode).
 //! * [`Mailbox`]: the host-to-machine FIFO (four Am2813-class 32x8 FIFOs, 32 bits wide).
+//! * [`Scratchpad`]: 256 x 32 bits of bipolar RAM (eight 93422-class 256 x 4 RAMs) on the D bus,
+//!   addressed by the immediate field, written from the Y bus: the per-segment DDA and ramp
+//!   registers that do not fit the Am2901's sixteen.
 //! * [`StepFormer`]: the error-sign and lever latches of the six joints, the step output latch and
 //!   the strobe (PAL16R8 class).
 
@@ -512,5 +515,41 @@ impl Mailbox {
     /// Free space for the host.
     pub fn space(&self) -> usize {
         self.depth - self.words.len()
+    }
+}
+
+/// Words of the scratchpad RAM.
+pub const SCRATCH_WORDS: usize = 256;
+
+/// The scratchpad RAM: read onto the D bus (`dsrc=SCR`), written from the Y bus (`ydst=SCR`),
+/// both at the address in `imm` bits 7..0. A read and a write of the same word in one cycle read
+/// the old value (the write happens at the edge).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Scratchpad {
+    /// The words.
+    pub words: [u32; SCRATCH_WORDS],
+}
+
+impl Default for Scratchpad {
+    fn default() -> Self {
+        Scratchpad { words: [0; SCRATCH_WORDS] }
+    }
+}
+
+impl Scratchpad {
+    /// The address an immediate field selects.
+    #[inline]
+    pub fn address(imm: u16) -> usize {
+        (imm & 0xFF) as usize
+    }
+    /// The word at the immediate's address.
+    #[inline]
+    pub fn read(&self, imm: u16) -> u32 {
+        self.words[Self::address(imm)]
+    }
+    /// Writes the word at the immediate's address (clock edge).
+    #[inline]
+    pub fn write(&mut self, imm: u16, value: u32) {
+        self.words[Self::address(imm)] = value;
     }
 }

@@ -129,6 +129,8 @@ mnemonic_enum! {
         STEPS,
         /// Zero.
         ZERO,
+        /// The scratchpad RAM word addressed by `imm` bits 7..0.
+        SCR,
     }
 }
 
@@ -155,6 +157,8 @@ mnemonic_enum! {
         FAULT,
         /// Halt the clock (the host sees the machine stopped).
         HALT,
+        /// Scratchpad RAM word \[`imm` bits 7..0\] <- Y.
+        SCR,
     }
 }
 
