@@ -1,0 +1,189 @@
+//! The throughput benchmark shared by `cargo bench -p emu` and `uemu bench`: a long-running
+//! microprogram of ALU work, table lookups and branches, run with tracing off and with the text
+//! trace, timed on one core.
+
+use crate::builder::ImageBuilder;
+use crate::machine::{Machine, Options};
+use crate::observe::Observer;
+use crate::program::Program;
+use crate::run::RunLimits;
+use crate::trace::{TextTrace, TraceFilter};
+use isa::am2901::{Destination as Dst, Function as Fun, Source as Src};
+use isa::am2910::Instruction as Seq;
+use isa::machine::MachineConfig;
+use isa::microword::{
+    AngleSel, CarryIn, Condition, CounterLoad, DSource, Decoded, Linkage, Quarter, StatusLoad,
+};
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+/// Counts per turn of the benchmark machine (small tables keep the setup quick).
+pub const BENCH_COUNTS: u32 = 4096;
+
+/// The benchmark microprogram: an outer loop that loads the Am2910 counter and an inner loop of
+/// seven words (adds, a subtract, an exclusive-or, an arithmetic shift, a table lookup read two
+/// words later, a conditional branch on the status register and an `RPCT`), forever.
+pub fn workload() -> ImageBuilder {
+    let d = Decoded::DEFAULT;
+    let mut b = ImageBuilder::new();
+    b.label("start");
+    // r2 <- 1; counter <- 1000.
+    b.word(Decoded {
+        src: Src::DZ,
+        alu: Fun::OR,
+        dst: Dst::RAMF,
+        b: 2,
+        imm: 1,
+        seq: Seq::LDCT,
+        ba: 1000,
+        ..d
+    });
+    b.label("inner");
+    let inner = b.here();
+    // r1 <- r1 + r2, flags.
+    b.word(Decoded {
+        src: Src::AB,
+        alu: Fun::ADD,
+        dst: Dst::RAMF,
+        a: 2,
+        b: 1,
+        sl: StatusLoad::LOAD,
+        ..d
+    });
+    // r3 <- r3 xor r1; look up table 1 at theta1 + theta2 + a quarter turn.
+    b.word(Decoded {
+        src: Src::AB,
+        alu: Fun::EXOR,
+        dst: Dst::RAMF,
+        a: 1,
+        b: 3,
+        tab: 1,
+        tp: AngleSel::T1,
+        tq: AngleSel::T2,
+        tc: Quarter::COS,
+        ..d
+    });
+    // r4 <- r4 - r3, flags.
+    b.word(Decoded {
+        src: Src::AB,
+        alu: Fun::SUBR,
+        dst: Dst::RAMF,
+        a: 3,
+        b: 4,
+        cin: CarryIn::ONE,
+        sl: StatusLoad::LOAD,
+        ..d
+    });
+    // r5 <- r5 + table; skip the shift when r4 went negative.
+    let skip = inner + 5;
+    b.word(Decoded {
+        src: Src::DA,
+        alu: Fun::ADD,
+        dst: Dst::RAMF,
+        a: 5,
+        b: 5,
+        dsrc: DSource::TAB,
+        seq: Seq::CJP,
+        cc: Condition::N,
+        ba: skip,
+        ..d
+    });
+    // r6 <- (r6 + r1) / 2, arithmetic.
+    b.word(Decoded {
+        src: Src::AB,
+        alu: Fun::ADD,
+        dst: Dst::RAMD,
+        a: 1,
+        b: 6,
+        shift: Linkage::ARITH,
+        ..d
+    });
+    // q <- r4; repeat the inner loop while the counter is not zero.
+    b.word(Decoded {
+        src: Src::ZA,
+        alu: Fun::OR,
+        dst: Dst::QREG,
+        a: 4,
+        seq: Seq::RPCT,
+        ba: inner,
+        ..d
+    });
+    b.word(Decoded {
+        seq: Seq::CJP,
+        ba: 0,
+        rld: CounterLoad::NO,
+        ..d
+    });
+    b
+}
+
+/// The benchmark table: a sine in fixed point.
+pub fn workload_table() -> Vec<i32> {
+    (0..BENCH_COUNTS)
+        .map(|i| {
+            let x = f64::from(i) / f64::from(BENCH_COUNTS) * std::f64::consts::TAU;
+            (x.sin() * f64::from(1 << 30)) as i32
+        })
+        .collect()
+}
+
+/// The benchmark machine at power-on.
+pub fn workload_machine() -> Machine {
+    let b = workload();
+    let config = MachineConfig {
+        counts_per_turn: BENCH_COUNTS,
+        ..MachineConfig::default()
+    };
+    let program = Program::new(b.image(), Some(b.symbols()));
+    // The configuration and the table are fixed and valid.
+    let mut m = Machine::new(config, program, Options::default()).expect("benchmark configuration");
+    m.set_table(1, workload_table()).expect("benchmark table");
+    m
+}
+
+/// One measurement.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement {
+    /// Cycles emulated.
+    pub cycles: u64,
+    /// Wall time.
+    pub elapsed: Duration,
+}
+
+impl Measurement {
+    /// Emulated cycles per second.
+    pub fn rate(&self) -> f64 {
+        self.cycles as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
+/// Runs the workload for `cycles` cycles with tracing off.
+pub fn run_untraced(cycles: u64) -> Measurement {
+    let mut m = workload_machine();
+    let t = Instant::now();
+    m.run(&mut (), &mut (), RunLimits::until(cycles));
+    Measurement {
+        cycles: m.cycles(),
+        elapsed: t.elapsed(),
+    }
+}
+
+/// Runs the workload for `cycles` cycles writing the text trace to `out`.
+pub fn run_text_trace<W: Write>(cycles: u64, out: W) -> std::io::Result<Measurement> {
+    let mut m = workload_machine();
+    let mut trace = TextTrace::new(out, TraceFilter::all());
+    let t = Instant::now();
+    m.run(&mut (), &mut trace, RunLimits::until(cycles));
+    trace.finish(&m)?;
+    Ok(Measurement {
+        cycles: m.cycles(),
+        elapsed: t.elapsed(),
+    })
+}
+
+/// The process's peak resident set (VmHWM) in KiB, where `/proc` has it.
+pub fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}

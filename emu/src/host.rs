@@ -1,0 +1,185 @@
+//! The host side of the machine: what a harness sees and drives while the microprogram runs.
+//!
+//! A run calls the [`Host`] back at the clock edges that concern it: after an edge that took a
+//! word out of the mailbox (so the host can refill the FIFO as space frees; also once at the
+//! start of every run), after a write to the output port, and after every step strobe. Each
+//! callback may pause the run. Between runs, the same things are reachable as plain methods of
+//! [`crate::Machine`] (`push_mailbox`, `set_stop_request`, `out_port`, `angles`, ...), so a
+//! harness can also poll: run a slice of cycles, look, push, run again.
+
+use isa::machine::{JOINTS, Mailbox};
+use serde::Serialize;
+use std::collections::VecDeque;
+
+/// Whether a run goes on after a callback.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on.
+    Continue,
+    /// Stop the run after this edge ([`crate::StopReason::Paused`]).
+    Pause,
+}
+
+/// One step strobe, as the host's step outputs see it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct StepEvent {
+    /// The cycle whose edge strobed (0-based).
+    pub cycle: u64,
+    /// The step of each joint: -1, 0 or +1 (all 0 while the fault register holds motion).
+    pub steps: [i8; JOINTS],
+}
+
+/// What a host can do during a callback: the host end of the mailbox and the stop request.
+pub struct HostPort<'a> {
+    pub(crate) mailbox: &'a mut Mailbox,
+    pub(crate) stop: &'a mut bool,
+    pub(crate) cycle: u64,
+}
+
+impl HostPort<'_> {
+    /// Writes a word into the mailbox; false when the FIFO is full.
+    pub fn push(&mut self, word: u32) -> bool {
+        self.mailbox.push(word)
+    }
+
+    /// Free FIFO space, in words.
+    pub fn space(&self) -> usize {
+        self.mailbox.space()
+    }
+
+    /// Words waiting in the FIFO.
+    pub fn len(&self) -> usize {
+        self.mailbox.depth - self.mailbox.space()
+    }
+
+    /// Whether the FIFO is empty.
+    pub fn is_empty(&self) -> bool {
+        !self.mailbox.ready()
+    }
+
+    /// Sets or clears the stop request; the `STOP` condition sees it from the next cycle on.
+    pub fn set_stop_request(&mut self, stop: bool) {
+        *self.stop = stop;
+    }
+
+    /// Cycles executed so far.
+    pub fn cycle(&self) -> u64 {
+        self.cycle
+    }
+}
+
+/// The harness's callbacks. Every method has a default that does nothing.
+pub trait Host {
+    /// The mailbox may have room: at the start of a run and after every edge that popped a word.
+    fn mailbox_space(&mut self, port: &mut HostPort<'_>) -> Flow {
+        let _ = port;
+        Flow::Continue
+    }
+
+    /// A word was written to the output port at the edge of `cycle`.
+    fn output(&mut self, cycle: u64, value: u32) -> Flow {
+        let _ = (cycle, value);
+        Flow::Continue
+    }
+
+    /// A step strobe happened.
+    fn step(&mut self, event: &StepEvent) -> Flow {
+        let _ = event;
+        Flow::Continue
+    }
+}
+
+/// A host that ignores everything.
+impl Host for () {}
+
+impl<H: Host + ?Sized> Host for &mut H {
+    fn mailbox_space(&mut self, port: &mut HostPort<'_>) -> Flow {
+        (**self).mailbox_space(port)
+    }
+    fn output(&mut self, cycle: u64, value: u32) -> Flow {
+        (**self).output(cycle, value)
+    }
+    fn step(&mut self, event: &StepEvent) -> Flow {
+        (**self).step(event)
+    }
+}
+
+/// A host that feeds a queue of words into the mailbox as space frees and records every output
+/// and step event (with optional caps, so a long run keeps flat memory).
+#[derive(Clone, Debug, Default)]
+pub struct Recorder {
+    /// Words still to be written into the mailbox, first first.
+    pub pending: VecDeque<u32>,
+    /// Output port writes: (cycle, value), up to `keep` of them.
+    pub outputs: Vec<(u64, u32)>,
+    /// Step strobes, up to `keep` of them.
+    pub steps: Vec<StepEvent>,
+    /// How many of each to keep (`None`: all).
+    pub keep: Option<usize>,
+    /// Output writes seen in all.
+    pub output_count: u64,
+    /// Strobes seen in all.
+    pub strobe_count: u64,
+    /// Net steps per joint over all strobes.
+    pub net_steps: [i64; JOINTS],
+    /// Steps (either direction) per joint over all strobes.
+    pub total_steps: [u64; JOINTS],
+}
+
+impl Recorder {
+    /// A recorder that keeps everything.
+    pub fn new() -> Recorder {
+        Recorder::default()
+    }
+
+    /// A recorder that keeps at most `keep` outputs and `keep` step events (counts go on).
+    pub fn with_cap(keep: usize) -> Recorder {
+        Recorder {
+            keep: Some(keep),
+            ..Recorder::default()
+        }
+    }
+
+    /// Queues words for the mailbox.
+    pub fn queue(&mut self, words: impl IntoIterator<Item = u32>) {
+        self.pending.extend(words);
+    }
+
+    fn room(&self, len: usize) -> bool {
+        self.keep.is_none_or(|k| len < k)
+    }
+}
+
+impl Host for Recorder {
+    fn mailbox_space(&mut self, port: &mut HostPort<'_>) -> Flow {
+        while port.space() > 0 {
+            match self.pending.pop_front() {
+                Some(w) => {
+                    port.push(w);
+                }
+                None => break,
+            }
+        }
+        Flow::Continue
+    }
+
+    fn output(&mut self, cycle: u64, value: u32) -> Flow {
+        self.output_count += 1;
+        if self.room(self.outputs.len()) {
+            self.outputs.push((cycle, value));
+        }
+        Flow::Continue
+    }
+
+    fn step(&mut self, event: &StepEvent) -> Flow {
+        self.strobe_count += 1;
+        for (j, &s) in event.steps.iter().enumerate() {
+            self.net_steps[j] += i64::from(s);
+            self.total_steps[j] += u64::from(s != 0);
+        }
+        if self.room(self.steps.len()) {
+            self.steps.push(*event);
+        }
+        Flow::Continue
+    }
+}

@@ -1,0 +1,276 @@
+//! The fast machine (fast loop and full step) equals the plain reference model, cycle for cycle,
+//! on random programs: random valid words, random images, random machine configurations, tables,
+//! mailbox words and stop requests, run in random slices.
+
+use emu::reference::Reference;
+use emu::trace::{TextTrace, TraceFilter};
+use emu::{Machine, Options, Program, Recorder, RunLimits, StopReason};
+use isa::am2901::{Destination, Function, Source};
+use isa::am2910::Instruction;
+use isa::image::RomImage;
+use isa::machine::MachineConfig;
+use isa::microword::*;
+use proptest::prelude::*;
+
+/// One random word from 27 random numbers; branch targets stay inside the image most of the time.
+fn word(r: &[u32; 27], len: u16) -> Decoded {
+    fn pick<T: Copy>(all: &[T], r: u32) -> T {
+        all[r as usize % all.len()]
+    }
+    let target = if r[12] % 16 == 0 {
+        (r[12] >> 4) as u16 & 0x0FFF
+    } else {
+        (r[12] >> 4) as u16 % len
+    };
+    let mut w = Decoded {
+        src: pick(&Source::ALL, r[0]),
+        alu: pick(&Function::ALL, r[1]),
+        dst: pick(&Destination::ALL, r[2]),
+        a: (r[3] % 16) as u8,
+        b: (r[4] % 16) as u8,
+        cin: pick(CarryIn::ALL, r[5]),
+        shift: pick(Linkage::ALL, r[6]),
+        sl: pick(StatusLoad::ALL, r[7]),
+        seq: pick(&Instruction::ALL, r[8]),
+        cc: pick(Condition::ALL, r[9]),
+        pol: pick(Polarity::ALL, r[10]),
+        rld: if r[11] % 8 == 0 {
+            CounterLoad::LOAD
+        } else {
+            CounterLoad::NO
+        },
+        ba: target,
+        dsrc: pick(DSource::ALL, r[13]),
+        // Mostly no Y-bus destination; HALT rarely.
+        ydst: match pick(YDest::ALL, r[14] >> 2) {
+            _ if r[14] % 4 != 0 => YDest::NONE,
+            YDest::HALT => YDest::SCR,
+            y => y,
+        },
+        imm: if r[15] % 2 == 0 {
+            (r[15] >> 1) as u16 % 8
+        } else {
+            (r[15] >> 1) as u16
+        },
+        // Mostly no lookup; tables 1..3 are loaded, the others are empty sockets (a fault).
+        tab: match r[16] % 16 {
+            0..=9 => 0,
+            10..=14 => (1 + r[16] / 16 % 3) as u8,
+            _ => (r[16] / 16 % 16) as u8,
+        },
+        tp: pick(AngleSel::ALL, r[17]),
+        tq: pick(AngleSel::ALL, r[18]),
+        ts: pick(Sign::ALL, r[19]),
+        tc: pick(Quarter::ALL, r[20]),
+        tk: (r[21] % 8) as u8,
+        stj: pick(Joint::ALL, r[22]),
+        stm: pick(StepMode::ALL, r[23]),
+        lev: pick(Lever::ALL, r[24]),
+        stb: if r[25] % 6 == 0 {
+            Strobe::STEP
+        } else {
+            Strobe::NO
+        },
+        spare: 0,
+    };
+    // HALT now and then, so halts meet faults and the other stops.
+    if r[26] % 97 == 0 {
+        w.ydst = YDest::HALT;
+    }
+    w
+}
+
+#[derive(Debug, Clone)]
+struct Case {
+    words: Vec<[u32; 27]>,
+    holes: Vec<u16>,
+    counts: u32,
+    latency: u32,
+    stack: usize,
+    depth: usize,
+    bits: u32,
+    strict: bool,
+    stop: bool,
+    vector: u16,
+    mailbox: Vec<u32>,
+    tables: Vec<Vec<i32>>,
+    slices: Vec<u64>,
+    traced: bool,
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    (
+        prop::collection::vec(prop::array::uniform27(any::<u32>()), 1..48),
+        prop::collection::vec(any::<u16>(), 0..3),
+        prop::sample::select(vec![16u32, 60, 4096]),
+        2u32..5,
+        prop::sample::select(vec![5usize, 9]),
+        prop::sample::select(vec![0usize, 1, 4, 32]),
+        prop::sample::select(vec![32u32, 32, 16, 8]),
+        (any::<bool>(), any::<bool>()),
+        any::<u16>(),
+        prop::collection::vec(any::<u32>(), 0..12),
+        (
+            any::<u64>(),
+            prop::collection::vec(
+                prop::sample::select(vec![1u64, 1, 2, 3, 7, 40, 300, 2000]),
+                1..12,
+            ),
+            any::<bool>(),
+        ),
+    )
+        .prop_map(
+            |(
+                words,
+                holes,
+                counts,
+                latency,
+                stack,
+                depth,
+                bits,
+                (strict, stop),
+                vector,
+                mailbox,
+                (seed, slices, traced),
+            )| {
+                let mut x = seed | 1;
+                let mut next = move || {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    x as i32
+                };
+                let tables = (0..3)
+                    .map(|_| (0..counts).map(|_| next()).collect())
+                    .collect();
+                let vector = vector % words.len() as u16;
+                Case {
+                    words,
+                    holes,
+                    counts,
+                    latency,
+                    stack,
+                    depth,
+                    bits,
+                    strict,
+                    stop,
+                    vector,
+                    mailbox,
+                    tables,
+                    slices,
+                    traced,
+                }
+            },
+        )
+}
+
+fn build(case: &Case) -> (MachineConfig, RomImage) {
+    let len = case.words.len() as u16;
+    let mut image = RomImage::new();
+    for (a, r) in case.words.iter().enumerate() {
+        image.set(a, word(r, len).encode());
+    }
+    // A few unprogrammed holes: fetching one is a fault.
+    let keep: Vec<(usize, usize)> = {
+        let holes: Vec<usize> = case
+            .holes
+            .iter()
+            .map(|h| usize::from(*h % len))
+            .filter(|&h| h != 0)
+            .collect();
+        (0..usize::from(len))
+            .filter(|a| !holes.contains(a))
+            .map(|a| (a, a + 1))
+            .collect()
+    };
+    image.restrict_to(&keep);
+    let config = MachineConfig {
+        datapath_bits: case.bits,
+        stack_depth: case.stack,
+        counts_per_turn: case.counts,
+        table_latency: case.latency,
+        mailbox_depth: case.depth,
+        vector: case.vector,
+        clock_hz: 5_000_000,
+    };
+    (config, image)
+}
+
+fn check(case: &Case) -> Result<(), TestCaseError> {
+    let (config, image) = build(case);
+    let options = Options {
+        strict: case.strict,
+    };
+    let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let mut r = Reference::new(config, image, options).unwrap();
+    for (slot, t) in case.tables.iter().enumerate() {
+        m.set_table(slot + 1, t.clone()).unwrap();
+        r.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let mut host = Recorder::new();
+    host.queue(case.mailbox.iter().copied());
+    r.queue_mailbox(case.mailbox.iter().copied());
+    m.set_stop_request(case.stop);
+    r.set_stop_request(case.stop);
+    let mut trace = TextTrace::new(std::io::sink(), TraceFilter::all());
+    let mut target = 0;
+    for &slice in &case.slices {
+        target += slice;
+        let stop_m = if case.traced {
+            m.run(&mut host, &mut trace, RunLimits::until(target))
+        } else {
+            m.run(&mut host, &mut (), RunLimits::until(target))
+        };
+        let stop_r = r.run(target);
+        prop_assert_eq!(stop_m, stop_r);
+        prop_assert_eq!(m.arch_state(), r.arch_state());
+        prop_assert_eq!(&host.outputs, &r.outputs);
+        prop_assert_eq!(&host.steps, &r.strobes);
+        if stop_m.reason != StopReason::CycleLimit {
+            break;
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// Random programs in random slices: the same stops, states, outputs and strobes.
+    #[test]
+    fn fast_and_full_paths_equal_the_reference(case in case()) {
+        check(&case)?;
+    }
+}
+
+/// The same on one long program without faults, slice by slice and in one go: long fast
+/// stretches (the timer budget, the table pipeline settling) must not drift.
+#[test]
+fn long_runs_do_not_drift() {
+    let b = emu::bench::workload();
+    let config = MachineConfig {
+        counts_per_turn: emu::bench::BENCH_COUNTS,
+        ..MachineConfig::default()
+    };
+    let table = emu::bench::workload_table();
+    let run = |slices: &[u64]| {
+        let mut m = Machine::new(
+            config.clone(),
+            Program::new(b.image(), None),
+            Options::default(),
+        )
+        .unwrap();
+        m.set_table(1, table.clone()).unwrap();
+        let mut t = 0;
+        for s in slices {
+            t += s;
+            m.run(&mut (), &mut (), RunLimits::until(t));
+        }
+        m.arch_state()
+    };
+    let mut r = Reference::new(config.clone(), b.image(), Options::default()).unwrap();
+    r.set_table(1, table.clone()).unwrap();
+    r.run(30_000);
+    assert_eq!(run(&[30_000]), r.arch_state());
+    assert_eq!(run(&[1, 2, 3, 5000, 7, 24_987]), r.arch_state());
+}
