@@ -12,7 +12,7 @@
 //! fails when it is stale.
 
 use robot::profile::Profile;
-use robot::tables::Tables;
+use robot::track::Interpolator;
 use robot::track::program::{Decision, IterationProgram, Lever, Start, Term};
 use std::fmt::Write as _;
 
@@ -207,8 +207,9 @@ fn body(
 }
 
 /// The generated file for one profile: both bodies, with a header saying where it comes from.
-pub fn generate(profile: &Profile, tables: &Tables) -> Result<String, CodegenError> {
-    let program = IterationProgram::new(tables);
+pub fn generate(model: &Interpolator) -> Result<String, CodegenError> {
+    let profile = &model.profile;
+    let program = &model.program;
     let mut out = String::new();
     writeln!(
         out,
@@ -232,8 +233,8 @@ pub fn generate(profile: &Profile, tables: &Tables) -> Result<String, CodegenErr
     writeln!(out).unwrap();
     let mut x = String::new();
     let mut y = String::new();
-    let nx = body("track_x", &program, profile, true, &mut x)?;
-    let ny = body("track_y", &program, profile, false, &mut y)?;
+    let nx = body("track_x", program, profile, true, &mut x)?;
+    let ny = body("track_y", program, profile, false, &mut y)?;
     writeln!(
         out,
         "; track_x: {nx} words, track_y: {ny} words (one cycle each)."

@@ -5,3 +5,5 @@
 //!   same order by construction; the generated files are committed and a test fails when stale.
 
 pub mod codegen;
+pub mod harness;
+pub mod suite;

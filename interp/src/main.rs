@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use robot::kinematics::Geometry;
 use robot::profile::Profile;
-use robot::tables::Tables;
+use robot::track::Interpolator;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -19,6 +19,18 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the default suite (or job files) on the emulated machine for each profile and report.
+    Suite {
+        /// Workspace root (where microcode/ is).
+        #[arg(long, default_value = ".")]
+        root: String,
+        /// Profiles to run.
+        #[arg(long, value_delimiter = ',', default_value = "paper,precision")]
+        profile: Vec<String>,
+        /// Only jobs whose name contains this.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Regenerate the tracking iteration's microcode (microcode/generated/) from the golden model.
     Codegen {
         /// Workspace root.
@@ -36,16 +48,54 @@ fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Suite { root, profile, only } => {
+            let mut jobs = robot::job::default_suite();
+            if let Some(o) = &only {
+                jobs.retain(|j| j.name.contains(o.as_str()));
+            }
+            println!("{}", interp::suite::header());
+            for name in profile {
+                let Some(p) = Profile::builtin(&name) else {
+                    eprintln!("error: unknown profile `{name}` (paper, precision)");
+                    return ExitCode::from(2);
+                };
+                let model = match Interpolator::new(Geometry::PAPER, &p) {
+                    Ok(m) => m,
+                    Err(e) => {
+                        eprintln!("error: profile {name}: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                match interp::suite::run_suite(Path::new(&root), &model, &jobs) {
+                    Ok((results, skipped)) => {
+                        for r in &results {
+                            println!("{}", interp::suite::row(r));
+                            if let Some(m) = &r.mismatch {
+                                println!("    mismatch: {m}");
+                            }
+                        }
+                        for s in skipped {
+                            println!("    skipped: {s}");
+                        }
+                    }
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
+            ExitCode::SUCCESS
+        }
         Command::Codegen { root } => {
             for profile in [Profile::paper(), Profile::precision()] {
-                let tables = match Tables::build(&Geometry::PAPER, &profile) {
-                    Ok(t) => t,
+                let model = match Interpolator::new(Geometry::PAPER, &profile) {
+                    Ok(m) => m,
                     Err(e) => {
                         eprintln!("error: profile {}: {e}", profile.name);
                         return ExitCode::FAILURE;
                     }
                 };
-                let text = match interp::codegen::generate(&profile, &tables) {
+                let text = match interp::codegen::generate(&model) {
                     Ok(t) => t,
                     Err(e) => {
                         eprintln!("error: profile {}: {e}", profile.name);

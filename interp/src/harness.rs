@@ -1,0 +1,292 @@
+//! The host harness: runs a motion job on the emulated machine and compares it with the model.
+//!
+//! 1. [`Microprogram::assemble`] assembles `microcode/<profile>.uasm` with the assembler.
+//! 2. [`job_words`] turns a job into the mailbox words the microprogram reads (`microcode/README.md`
+//!    gives the protocol): the machine state at the start pose (`robot::track::MachineLoad`), then
+//!    per segment its DDA registers as the host sets them up (`robot::dda`), then the settle count.
+//! 3. [`run_job`] plugs the profile's table PROMs in, feeds the words as the FIFO frees, runs the
+//!    machine at its clock until it halts, and collects the step strobes with their cycle stamps.
+//! 4. [`compare`] checks the strobes against the fixed-point golden model, iteration for iteration.
+
+use emu::{Machine, Options, Program, Recorder, RunLimits, StopReason};
+use isa::image::{RomImage, SymbolMap};
+use isa::machine::MachineConfig;
+use robot::dda::{Interpolator as Dda, JobDda};
+use robot::job::Job;
+use robot::track::{Interpolator, MachineLoad, Run};
+use std::path::Path;
+
+/// Why a job cannot run on the emulated machine.
+#[derive(Debug, thiserror::Error)]
+pub enum HarnessError {
+    /// The microprogram did not assemble.
+    #[error("microprogram {file}: {rendered}")]
+    Assembly {
+        /// The top file.
+        file: String,
+        /// The diagnostics.
+        rendered: String,
+    },
+    /// A label the protocol needs is missing from the symbol map.
+    #[error("the microprogram has no label `{0}`")]
+    Label(String),
+    /// The model refused the job.
+    #[error(transparent)]
+    Model(#[from] robot::track::TrackError),
+    /// The start pose has no solution.
+    #[error("job {job}: start pose: {message}")]
+    Start {
+        /// Job.
+        job: String,
+        /// Why.
+        message: String,
+    },
+    /// A DDA set-up failed.
+    #[error("job {job}: segment {segment}: {message}")]
+    Dda {
+        /// Job.
+        job: String,
+        /// Segment.
+        segment: usize,
+        /// Why.
+        message: String,
+    },
+    /// The microprogram does not do this kind of segment yet.
+    #[error("job {job}: segment {segment}: arcs are not in the microprogram yet")]
+    Arc {
+        /// Job.
+        job: String,
+        /// Segment.
+        segment: usize,
+    },
+    /// The machine could not be built.
+    #[error("machine: {0}")]
+    Machine(String),
+}
+
+/// An assembled microprogram.
+#[derive(Debug, Clone)]
+pub struct Microprogram {
+    /// The ROM image.
+    pub image: RomImage,
+    /// Its symbol map.
+    pub symbols: SymbolMap,
+}
+
+impl Microprogram {
+    /// Assembles `microcode/<profile>.uasm` under the workspace root `root`.
+    pub fn assemble(root: &Path, profile: &str) -> Result<Microprogram, HarnessError> {
+        let main = root.join("microcode").join(format!("{profile}.uasm"));
+        match asm::assemble(&asm::FileSystem, &main, &asm::Options::default()) {
+            Ok(a) => Ok(Microprogram { image: a.image, symbols: a.symbols }),
+            Err(e) => Err(HarnessError::Assembly {
+                file: main.display().to_string(),
+                rendered: e.render(false),
+            }),
+        }
+    }
+
+    /// The address of a label.
+    pub fn label(&self, name: &str) -> Result<u32, HarnessError> {
+        self.symbols
+            .address_of(name)
+            .map(|a| a as u32)
+            .ok_or_else(|| HarnessError::Label(name.to_string()))
+    }
+}
+
+/// The mailbox words of a job, in order.
+pub fn job_words(
+    job: &Job,
+    model: &Interpolator,
+    program: &Microprogram,
+) -> Result<Vec<u32>, HarnessError> {
+    let profile = &model.profile;
+    let q = job
+        .start_joints(&model.geometry)
+        .map_err(|e| HarnessError::Start { job: job.name.clone(), message: e.to_string() })?;
+    let dda = JobDda::new(job, profile.dda_unit_mm(), profile.iteration_rate_hz as f64).map_err(
+        |e| HarnessError::Dda {
+            job: job.name.clone(),
+            segment: e.segment,
+            message: e.source.to_string(),
+        },
+    )?;
+    let start = dda.position();
+    let load =
+        MachineLoad::new(&model.geometry, profile, &model.tables, &q, start, &job.orientation);
+    let mut w = vec![program.label("job")?];
+    w.extend(load.counters.counts);
+    w.extend(load.counters.limit_lo.map(|x| x as u32));
+    w.extend(load.counters.limit_hi.map(|x| x as u32));
+    w.extend(&load.k[1..]);
+    w.push(load.cr2m as u32);
+    w.push(load.fine[2] as u32); // ZF
+    w.push(load.fine[0] as u32); // X2F
+    w.push(load.fine[1] as u32); // Y2F
+    w.push(load.az2 as u32);
+    w.push(profile.cycles_per_iteration());
+    let seg_line = program.label("seg_line")?;
+    let mut at = start;
+    for (index, segment) in dda.segments().iter().enumerate() {
+        let Dda::Line(line) = segment.interpolator() else {
+            return Err(HarnessError::Arc { job: job.name.clone(), segment: index });
+        };
+        let f = segment.feed_registers();
+        w.push(seg_line);
+        w.push(f.frn_max);
+        w.push(f.dfrn);
+        w.push(f.clocks_left);
+        w.extend(line.ivp.map(|v| u32::from(v) << 16));
+        // W = s * X: the reference coordinate times the segment's step sign (DDA units).
+        for k in 0..3 {
+            w.push((i32::from(line.sign[k]) * at[k]) as u32);
+        }
+        for k in 0..3 {
+            w.push((i32::from(line.sign[k]) * load.fine_step[k]) as u32);
+        }
+        at = segment.end();
+    }
+    w.push(program.label("job_end")?);
+    w.push(profile.settle_iterations);
+    Ok(w)
+}
+
+/// What a job did on the machine.
+#[derive(Debug, Clone)]
+pub struct MachineRun {
+    /// Step strobes: (cycle of the strobe's edge, six steps).
+    pub strobes: Vec<(u64, [i8; 6])>,
+    /// Cycles until the halt.
+    pub cycles: u64,
+    /// Why it stopped.
+    pub stop: StopReason,
+    /// The fault register at the end.
+    pub fault: u32,
+    /// The output port words: (cycle, value).
+    pub outputs: Vec<(u64, u32)>,
+    /// Emulation time, seconds.
+    pub wall_seconds: f64,
+}
+
+/// Runs the job's words on a machine built for `model`'s profile.
+pub fn run_words(
+    program: &Microprogram,
+    model: &Interpolator,
+    words: Vec<u32>,
+    max_cycles: u64,
+    meter: Option<&mut IterationMeter>,
+) -> Result<MachineRun, HarnessError> {
+    let config = MachineConfig {
+        counts_per_turn: model.profile.counts_per_turn,
+        clock_hz: u64::from(model.profile.clock_hz),
+        ..MachineConfig::default()
+    };
+    let prog = Program::new(program.image.clone(), Some(program.symbols.clone()));
+    let mut m = Machine::new(config, prog, Options { strict: true })
+        .map_err(|e| HarnessError::Machine(e.to_string()))?;
+    for t in model.tables.iter() {
+        m.set_table(t.slot as usize, t.words.clone())
+            .map_err(|e| HarnessError::Machine(e.to_string()))?;
+    }
+    let mut host = Recorder::new();
+    host.queue(words);
+    let started = std::time::Instant::now();
+    let stop = match meter {
+        Some(meter) => m.run(&mut host, meter, RunLimits::until(max_cycles)),
+        None => m.run(&mut host, &mut (), RunLimits::until(max_cycles)),
+    };
+    let wall_seconds = started.elapsed().as_secs_f64();
+    Ok(MachineRun {
+        strobes: host.steps.iter().map(|e| (e.cycle, e.steps)).collect(),
+        cycles: m.cycles(),
+        stop: stop.reason,
+        fault: m.fault_register(),
+        outputs: host.outputs.clone(),
+        wall_seconds,
+    })
+}
+
+/// The first iteration where the machine's steps differ from the model's, if any.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mismatch {
+    /// Iteration index.
+    pub iteration: usize,
+    /// The model's steps (None past its end).
+    pub model: Option<[i8; 6]>,
+    /// The machine's steps (None past its end).
+    pub machine: Option<[i8; 6]>,
+}
+
+/// Compares the machine's strobes with the model's records, iteration for iteration. The
+/// machine strobes once per iteration; after a fault it stops, and the model's records from the
+/// fault on hold no steps.
+pub fn compare(model: &Run, machine: &MachineRun) -> Option<Mismatch> {
+    let n = model.records.len().max(machine.strobes.len());
+    for i in 0..n {
+        let a = model.records.get(i).map(|r| r.steps);
+        let b = machine.strobes.get(i).map(|s| s.1);
+        let same = match (a, b) {
+            (Some(x), Some(y)) => x == y,
+            (Some(x), None) => x == [0; 6] && model.records[i].fault,
+            (None, _) => false,
+        };
+        if !same {
+            return Some(Mismatch { iteration: i, model: a, machine: b });
+        }
+    }
+    None
+}
+
+
+/// Counts, for every iteration, the cycles the machine is busy: every cycle between two strobes
+/// that is not spent in a wait loop (`iter`, `siter`: the word that waits for the timer tick),
+/// with the strobe's own cycle and the tail after it (back to the wait, including a segment
+/// load at a segment's end) counted to the iteration that strobed. The job load before the
+/// first wait is not counted.
+#[derive(Debug, Clone, Default)]
+pub struct IterationMeter {
+    wait_words: Vec<u16>,
+    busy: u64,
+    /// Busy cycles of each finished iteration, in order.
+    pub iterations: Vec<u64>,
+    strobed: bool,
+    /// The job load before the first wait is not an iteration.
+    started: bool,
+}
+
+impl IterationMeter {
+    /// A meter for a program whose wait words are at these labels.
+    pub fn new(program: &Microprogram) -> Result<IterationMeter, HarnessError> {
+        let wait_words =
+            vec![program.label("iter")? as u16, program.label("siter")? as u16];
+        Ok(IterationMeter { wait_words, ..IterationMeter::default() })
+    }
+}
+
+impl emu::Observer for IterationMeter {
+    fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
+        let waiting = self.wait_words.contains(&info.address) && info.next == info.address;
+        if !self.started {
+            self.started = waiting;
+            return emu::Flow::Continue;
+        }
+        if waiting || info.halted {
+            if self.strobed {
+                self.iterations.push(self.busy);
+                self.busy = 0;
+                self.strobed = false;
+            }
+            if waiting {
+                return emu::Flow::Continue;
+            }
+        }
+        if !self.strobed || !waiting {
+            self.busy += 1;
+        }
+        if info.strobe.is_some() {
+            self.strobed = true;
+        }
+        emu::Flow::Continue
+    }
+}

@@ -1,0 +1,159 @@
+//! The main job: every job of a suite on the emulated machine, per profile, against the model.
+
+use crate::harness::{HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words};
+use robot::job::Job;
+use robot::measure::{LostCriteria, measure};
+use robot::track::{Form, Interpolator};
+use serde::Serialize;
+use std::path::Path;
+
+/// What one job did on the machine, beside the model.
+#[derive(Debug, Clone, Serialize)]
+pub struct JobResult {
+    /// Job name.
+    pub job: String,
+    /// Profile name.
+    pub profile: String,
+    /// Iterations run (strobes).
+    pub iterations: usize,
+    /// Worst busy cycles of one iteration on the machine.
+    pub worst_iteration_cycles: u64,
+    /// The iteration period the timer sets (cycles available per iteration).
+    pub period_cycles: u32,
+    /// Iterations per output-unit increment at the job's highest feed.
+    pub iterations_per_increment: f64,
+    /// Worst busy cycles of one output-unit increment (the iterations between two steps of the
+    /// reference by one output unit).
+    pub worst_increment_cycles: u64,
+    /// Worst path error, mm (of the machine's joint trajectory: the model's when the streams
+    /// match).
+    pub worst_path_error_mm: f64,
+    /// RMS path error, mm.
+    pub rms_path_error_mm: f64,
+    /// Worst orientation error, degrees.
+    pub worst_orientation_deg: f64,
+    /// Tracking lost (model's criterion).
+    pub lost: bool,
+    /// The first iteration where machine and model disagree.
+    pub mismatch: Option<String>,
+    /// Emulated cycles.
+    pub cycles: u64,
+    /// Emulated cycles per second of host time.
+    pub emulated_hz: f64,
+    /// The machine stopped by a halt with the done code (not a fault or a limit).
+    pub completed: bool,
+    /// The fault register at the end.
+    pub fault: u32,
+}
+
+/// Runs one job on the machine and the model.
+pub fn run_one(
+    program: &Microprogram,
+    model: &Interpolator,
+    job: &Job,
+) -> Result<JobResult, HarnessError> {
+    let words = job_words(job, model, program)?;
+    let run = model.run(job, Form::Fixed)?;
+    let mut meter = IterationMeter::new(program)?;
+    let period = model.profile.cycles_per_iteration();
+    let max_cycles = (run.records.len() as u64 + 100) * u64::from(period) + 100_000;
+    let machine = run_words(program, model, words, max_cycles, Some(&mut meter))?;
+    let mismatch = compare(&run, &machine).map(|m: Mismatch| {
+        format!("iteration {}: model {:?}, machine {:?}", m.iteration, m.model, m.machine)
+    });
+    let m = measure(&run, job, &model.geometry, &LostCriteria::default());
+    // Increments: iterations between changes of the reference in output units.
+    let shift = model.profile.dda_fraction_bits;
+    let mut worst_increment = 0u64;
+    let mut acc = 0u64;
+    let mut last = run.records.first().map(|r| r.reference.map(|x| x >> shift));
+    for (i, r) in run.records.iter().enumerate() {
+        acc += meter.iterations.get(i).copied().unwrap_or(0);
+        let now = r.reference.map(|x| x >> shift);
+        if Some(now) != last {
+            worst_increment = worst_increment.max(acc);
+            acc = 0;
+            last = Some(now);
+        }
+    }
+    let feed = job.segments.iter().map(|s| s.feed_mm_s).fold(0.0, f64::max);
+    let iterations_per_increment =
+        model.profile.unit_mm / feed * f64::from(model.profile.iteration_rate_hz);
+    Ok(JobResult {
+        job: job.name.clone(),
+        profile: model.profile.name.clone(),
+        iterations: machine.strobes.len(),
+        worst_iteration_cycles: meter.iterations.iter().copied().max().unwrap_or(0),
+        period_cycles: period,
+        iterations_per_increment,
+        worst_increment_cycles: worst_increment,
+        worst_path_error_mm: m.report.path_error_max_mm,
+        rms_path_error_mm: m.report.path_error_rms_mm,
+        worst_orientation_deg: m.report.orientation_error_max_deg,
+        lost: m.report.lost.is_some(),
+        mismatch,
+        cycles: machine.cycles,
+        emulated_hz: machine.cycles as f64 / machine.wall_seconds.max(1e-9),
+        completed: machine.stop == emu::StopReason::Halted && machine.fault == 0,
+        fault: machine.fault,
+    })
+}
+
+/// Runs the jobs for one profile; jobs the microprogram cannot do yet are returned apart.
+pub fn run_suite(
+    root: &Path,
+    model: &Interpolator,
+    jobs: &[Job],
+) -> Result<(Vec<JobResult>, Vec<String>), HarnessError> {
+    let program = Microprogram::assemble(root, &model.profile.name)?;
+    let mut results = Vec::new();
+    let mut skipped = Vec::new();
+    for job in jobs {
+        match run_one(&program, model, job) {
+            Ok(r) => results.push(r),
+            Err(HarnessError::Arc { job, segment }) => {
+                skipped.push(format!("{job} (segment {segment} is an arc)"))
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((results, skipped))
+}
+
+/// The report table header.
+pub fn header() -> String {
+    format!(
+        "{:<28} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>8} {:>8} {:>6} {:>9} {:>7}",
+        "job",
+        "profile",
+        "cyc/it",
+        "period",
+        "it/incr",
+        "cyc/incr",
+        "max mm",
+        "rms mm",
+        "ori deg",
+        "lost",
+        "Mcyc/s",
+        "match"
+    )
+}
+
+/// One report row.
+pub fn row(r: &JobResult) -> String {
+    format!(
+        "{:<28} {:>9} {:>7} {:>6} {:>8.1} {:>9} {:>8.3} {:>8.3} {:>8.3} {:>6} {:>9.1} {:>7}",
+        r.job,
+        r.profile,
+        r.worst_iteration_cycles,
+        r.period_cycles,
+        r.iterations_per_increment,
+        r.worst_increment_cycles,
+        r.worst_path_error_mm,
+        r.rms_path_error_mm,
+        r.worst_orientation_deg,
+        if r.lost { "LOST" } else { "no" },
+        r.emulated_hz / 1e6,
+        if r.mismatch.is_none() && r.completed { "yes" } else { "NO" }
+    )
+}
