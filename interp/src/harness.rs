@@ -239,54 +239,73 @@ pub fn compare(model: &Run, machine: &MachineRun) -> Option<Mismatch> {
 }
 
 
-/// Counts, for every iteration, the cycles the machine is busy: every cycle between two strobes
-/// that is not spent in a wait loop (`iter`, `siter`: the word that waits for the timer tick),
-/// with the strobe's own cycle and the tail after it (back to the wait, including a segment
-/// load at a segment's end) counted to the iteration that strobed. The job load before the
-/// first wait is not counted.
+/// Counts, for every iteration, the cycles the machine is busy: from the word after the wait for
+/// the timer tick (`iter` or `siter`) to the next such word, less the cycles spent waiting. A
+/// segment load at a segment's end counts to the iteration that ended it; the job load before the
+/// first iteration does not count. An iteration longer than the timer period shows as such: the
+/// tick is already set when the next wait is reached.
 #[derive(Debug, Clone, Default)]
 pub struct IterationMeter {
-    wait_words: Vec<u16>,
+    wait_words: [u16; 2],
     busy: u64,
-    /// Busy cycles of each finished iteration, in order.
-    pub iterations: Vec<u64>,
-    strobed: bool,
-    /// The job load before the first wait is not an iteration.
     started: bool,
+    /// Busy cycles of each iteration, in order.
+    pub iterations: Vec<u64>,
 }
 
 impl IterationMeter {
-    /// A meter for a program whose wait words are at these labels.
+    /// A meter for a program whose wait words are at the labels `iter` and `siter`.
     pub fn new(program: &Microprogram) -> Result<IterationMeter, HarnessError> {
-        let wait_words =
-            vec![program.label("iter")? as u16, program.label("siter")? as u16];
+        let wait_words = [program.label("iter")? as u16, program.label("siter")? as u16];
         Ok(IterationMeter { wait_words, ..IterationMeter::default() })
     }
 }
 
 impl emu::Observer for IterationMeter {
     fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
-        let waiting = self.wait_words.contains(&info.address) && info.next == info.address;
-        if !self.started {
-            self.started = waiting;
+        let a = info.address;
+        if self.wait_words.contains(&a) {
             return emu::Flow::Continue;
         }
-        if waiting || info.halted {
-            if self.strobed {
+        if self.wait_words.iter().any(|&w| a == w + 1) {
+            if self.started {
                 self.iterations.push(self.busy);
-                self.busy = 0;
-                self.strobed = false;
             }
-            if waiting {
-                return emu::Flow::Continue;
-            }
+            self.started = true;
+            self.busy = 0;
         }
-        if !self.strobed || !waiting {
+        if self.started {
             self.busy += 1;
-        }
-        if info.strobe.is_some() {
-            self.strobed = true;
+            if info.halted {
+                self.iterations.push(self.busy);
+                self.started = false;
+            }
         }
         emu::Flow::Continue
     }
+}
+
+/// The static worst case of one iteration, from the control-flow graph: cycles from the tick
+/// wait word (`iter`, its one cycle of leaving the wait counted) until the next wait word
+/// (`iter`, `siter`), a segment load (`next_seg`) or a fault, over every path through the DDA,
+/// the ramp and both tracking bodies. The wait's own loop is not part of the iteration.
+pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let s = &program.symbols;
+    let mut q = bound::Query::between(s, "iter", "iter").map_err(|e| e.to_string())?;
+    for end in ["siter", "next_seg", "fault_limit"] {
+        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
+    }
+    let q = q.exclude_edge(s, "iter", "iter").map_err(|e| e.to_string())?;
+    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
+}
+
+/// The static worst case of one settle iteration (tracking only), from `siter`.
+pub fn static_settle_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let s = &program.symbols;
+    let mut q = bound::Query::between(s, "siter", "siter").map_err(|e| e.to_string())?;
+    for end in ["iter", "next_seg", "done", "fault_limit"] {
+        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
+    }
+    let q = q.exclude_edge(s, "siter", "siter").map_err(|e| e.to_string())?;
+    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
 }

@@ -30,6 +30,9 @@ enum Command {
         /// Only jobs whose name contains this.
         #[arg(long)]
         only: Option<String>,
+        /// Also write the report as JSON to this file.
+        #[arg(long)]
+        json: Option<String>,
     },
     /// Regenerate the tracking iteration's microcode (microcode/generated/) from the golden model.
     Codegen {
@@ -48,12 +51,13 @@ fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Suite { root, profile, only } => {
+        Command::Suite { root, profile, only, json } => {
             let mut jobs = robot::job::default_suite();
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
             }
             println!("{}", interp::suite::header());
+            let mut reports = Vec::new();
             for name in profile {
                 let Some(p) = Profile::builtin(&name) else {
                     eprintln!("error: unknown profile `{name}` (paper, precision)");
@@ -67,16 +71,18 @@ fn main() -> ExitCode {
                     }
                 };
                 match interp::suite::run_suite(Path::new(&root), &model, &jobs) {
-                    Ok((results, skipped)) => {
-                        for r in &results {
+                    Ok(report) => {
+                        for r in &report.jobs {
                             println!("{}", interp::suite::row(r));
                             if let Some(m) = &r.mismatch {
                                 println!("    mismatch: {m}");
                             }
                         }
-                        for s in skipped {
-                            println!("    skipped: {s}");
+                        for s in &report.skipped {
+                            println!("    not run on the machine: {s}");
                         }
+                        println!("{}", interp::suite::summary(&report));
+                        reports.push(report);
                     }
                     Err(e) => {
                         eprintln!("error: {e}");
@@ -84,7 +90,15 @@ fn main() -> ExitCode {
                     }
                 }
             }
-            ExitCode::SUCCESS
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&reports).unwrap_or_default();
+                if let Err(e) = write_atomic(Path::new(&path), &text) {
+                    eprintln!("error: cannot write {path}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+            let bad = reports.iter().flat_map(|r| &r.jobs).any(|j| j.mismatch.is_some() || !j.completed);
+            if bad { ExitCode::FAILURE } else { ExitCode::SUCCESS }
         }
         Command::Codegen { root } => {
             for profile in [Profile::paper(), Profile::precision()] {

@@ -1,6 +1,9 @@
 //! The main job: every job of a suite on the emulated machine, per profile, against the model.
 
-use crate::harness::{HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words};
+use crate::harness::{
+    HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words,
+    static_iteration_bound, static_settle_bound,
+};
 use robot::job::Job;
 use robot::measure::{LostCriteria, measure};
 use robot::track::{Form, Interpolator};
@@ -22,8 +25,9 @@ pub struct JobResult {
     pub period_cycles: u32,
     /// Iterations per output-unit increment at the job's highest feed.
     pub iterations_per_increment: f64,
-    /// Worst busy cycles of one output-unit increment (the iterations between two steps of the
-    /// reference by one output unit).
+    /// Worst busy cycles of one output-unit increment at 500 mm/s: the most busy cycles of any
+    /// run of that many consecutive iterations (10 for both profiles). The budget is 1,000 at
+    /// 5 MHz.
     pub worst_increment_cycles: u64,
     /// Worst path error, mm (of the machine's joint trajectory: the model's when the streams
     /// match).
@@ -62,20 +66,17 @@ pub fn run_one(
         format!("iteration {}: model {:?}, machine {:?}", m.iteration, m.model, m.machine)
     });
     let m = measure(&run, job, &model.geometry, &LostCriteria::default());
-    // Increments: iterations between changes of the reference in output units.
-    let shift = model.profile.dda_fraction_bits;
-    let mut worst_increment = 0u64;
-    let mut acc = 0u64;
-    let mut last = run.records.first().map(|r| r.reference.map(|x| x >> shift));
-    for (i, r) in run.records.iter().enumerate() {
-        acc += meter.iterations.get(i).copied().unwrap_or(0);
-        let now = r.reference.map(|x| x >> shift);
-        if Some(now) != last {
-            worst_increment = worst_increment.max(acc);
-            acc = 0;
-            last = Some(now);
-        }
-    }
+    // An output-unit increment at the suite's top feed (500 mm/s) spans this many iterations;
+    // the budget is that any run of them fits their wall time.
+    let window = (model.profile.unit_mm / 500.0 * f64::from(model.profile.iteration_rate_hz))
+        .round()
+        .max(1.0) as usize;
+    let worst_increment = meter
+        .iterations
+        .windows(window.min(meter.iterations.len()).max(1))
+        .map(|w| w.iter().sum::<u64>())
+        .max()
+        .unwrap_or(0);
     let feed = job.segments.iter().map(|s| s.feed_mm_s).fold(0.0, f64::max);
     let iterations_per_increment =
         model.profile.unit_mm / feed * f64::from(model.profile.iteration_rate_hz);
@@ -99,13 +100,35 @@ pub fn run_one(
     })
 }
 
-/// Runs the jobs for one profile; jobs the microprogram cannot do yet are returned apart.
-pub fn run_suite(
-    root: &Path,
-    model: &Interpolator,
-    jobs: &[Job],
-) -> Result<(Vec<JobResult>, Vec<String>), HarnessError> {
+/// One profile's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProfileReport {
+    /// Profile name.
+    pub profile: String,
+    /// Cycles available per iteration (the timer period).
+    pub period_cycles: u32,
+    /// Static worst case of one iteration (DDA, ramp, tracking), cycles.
+    pub static_iteration_cycles: u64,
+    /// Static worst case of one settle iteration (tracking only), cycles.
+    pub static_settle_cycles: u64,
+    /// The budget of one output-unit increment at 500 mm/s, cycles (iterations x period).
+    pub increment_budget_cycles: u64,
+    /// Iterations in that increment.
+    pub iterations_per_increment: u64,
+    /// The jobs.
+    pub jobs: Vec<JobResult>,
+    /// Jobs the microprogram cannot run yet, with why.
+    pub skipped: Vec<String>,
+}
+
+/// Runs the jobs for one profile; jobs the microprogram cannot do yet are listed apart.
+pub fn run_suite(root: &Path, model: &Interpolator, jobs: &[Job]) -> Result<ProfileReport, HarnessError> {
     let program = Microprogram::assemble(root, &model.profile.name)?;
+    let bound = |r: Result<bound::Bound, String>| {
+        r.map(|b| b.worst_cycles).map_err(|e| HarnessError::Machine(format!("static bound: {e}")))
+    };
+    let static_iteration_cycles = bound(static_iteration_bound(&program))?;
+    let static_settle_cycles = bound(static_settle_bound(&program))?;
     let mut results = Vec::new();
     let mut skipped = Vec::new();
     for job in jobs {
@@ -117,7 +140,49 @@ pub fn run_suite(
             Err(e) => return Err(e),
         }
     }
-    Ok((results, skipped))
+    let p = &model.profile;
+    let iterations_per_increment =
+        (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz)).round().max(1.0) as u64;
+    Ok(ProfileReport {
+        profile: p.name.clone(),
+        period_cycles: p.cycles_per_iteration(),
+        static_iteration_cycles,
+        static_settle_cycles,
+        increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
+        iterations_per_increment,
+        jobs: results,
+        skipped,
+    })
+}
+
+/// The summary lines of a profile.
+pub fn summary(r: &ProfileReport) -> String {
+    let worst = r.jobs.iter().map(|j| j.worst_iteration_cycles).max().unwrap_or(0);
+    let worst_inc = r.jobs.iter().map(|j| j.worst_increment_cycles).max().unwrap_or(0);
+    let worst_err = r.jobs.iter().map(|j| j.worst_path_error_mm).fold(0.0, f64::max);
+    let matched = r.jobs.iter().filter(|j| j.mismatch.is_none() && j.completed).count();
+    let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
+    let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
+    format!(
+        "profile {}: iteration {} cycles measured, {} static bound (settle {}), {} available; \
+         increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
+         worst path error {:.3} mm; {}/{} jobs match the model step for step; \
+         emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
+        r.profile,
+        worst,
+        r.static_iteration_cycles,
+        r.static_settle_cycles,
+        r.period_cycles,
+        r.iterations_per_increment,
+        worst_inc,
+        r.static_iteration_cycles * r.iterations_per_increment,
+        r.increment_budget_cycles,
+        worst_err,
+        matched,
+        r.jobs.len(),
+        cycles as f64 / secs.max(1e-9) / 1e6,
+        cycles as f64 / secs.max(1e-9) / 5e6,
+    )
 }
 
 /// The report table header.
