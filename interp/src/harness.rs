@@ -78,7 +78,10 @@ impl Microprogram {
     pub fn assemble(root: &Path, profile: &str) -> Result<Microprogram, HarnessError> {
         let main = root.join("microcode").join(format!("{profile}.uasm"));
         match asm::assemble(&asm::FileSystem, &main, &asm::Options::default()) {
-            Ok(a) => Ok(Microprogram { image: a.image, symbols: a.symbols }),
+            Ok(a) => Ok(Microprogram {
+                image: a.image,
+                symbols: a.symbols,
+            }),
             Err(e) => Err(HarnessError::Assembly {
                 file: main.display().to_string(),
                 rendered: e.render(false),
@@ -104,17 +107,27 @@ pub fn job_words(
     let profile = &model.profile;
     let q = job
         .start_joints(&model.geometry)
-        .map_err(|e| HarnessError::Start { job: job.name.clone(), message: e.to_string() })?;
-    let dda = JobDda::new(job, profile.dda_unit_mm(), profile.iteration_rate_hz as f64).map_err(
-        |e| HarnessError::Dda {
+        .map_err(|e| HarnessError::Start {
             job: job.name.clone(),
-            segment: e.segment,
-            message: e.source.to_string(),
-        },
-    )?;
+            message: e.to_string(),
+        })?;
+    let dda =
+        JobDda::new(job, profile.dda_unit_mm(), profile.iteration_rate_hz as f64).map_err(|e| {
+            HarnessError::Dda {
+                job: job.name.clone(),
+                segment: e.segment,
+                message: e.source.to_string(),
+            }
+        })?;
     let start = dda.position();
-    let load =
-        MachineLoad::new(&model.geometry, profile, &model.tables, &q, start, &job.orientation);
+    let load = MachineLoad::new(
+        &model.geometry,
+        profile,
+        &model.tables,
+        &q,
+        start,
+        &job.orientation,
+    );
     let mut w = vec![program.label("job")?];
     w.extend(load.counters.counts);
     w.extend(load.counters.limit_lo.map(|x| x as u32));
@@ -130,7 +143,10 @@ pub fn job_words(
     let mut at = start;
     for (index, segment) in dda.segments().iter().enumerate() {
         let Dda::Line(line) = segment.interpolator() else {
-            return Err(HarnessError::Arc { job: job.name.clone(), segment: index });
+            return Err(HarnessError::Arc {
+                job: job.name.clone(),
+                segment: index,
+            });
         };
         let f = segment.feed_registers();
         w.push(seg_line);
@@ -175,7 +191,7 @@ pub fn run_words(
     model: &Interpolator,
     words: Vec<u32>,
     max_cycles: u64,
-    meter: Option<&mut IterationMeter>,
+    observer: &mut dyn emu::Observer,
 ) -> Result<MachineRun, HarnessError> {
     let config = MachineConfig {
         counts_per_turn: model.profile.counts_per_turn,
@@ -192,10 +208,10 @@ pub fn run_words(
     let mut host = Recorder::new();
     host.queue(words);
     let started = std::time::Instant::now();
-    let stop = match meter {
-        Some(meter) => m.run(&mut host, meter, RunLimits::until(max_cycles)),
-        None => m.run(&mut host, &mut (), RunLimits::until(max_cycles)),
-    };
+    let stop = m.run(&mut host, observer, RunLimits::until(max_cycles));
+    observer
+        .finish(&m)
+        .map_err(|e| HarnessError::Machine(format!("observer: {e}")))?;
     let wall_seconds = started.elapsed().as_secs_f64();
     Ok(MachineRun {
         strobes: host.steps.iter().map(|e| (e.cycle, e.steps)).collect(),
@@ -232,12 +248,15 @@ pub fn compare(model: &Run, machine: &MachineRun) -> Option<Mismatch> {
             (None, _) => false,
         };
         if !same {
-            return Some(Mismatch { iteration: i, model: a, machine: b });
+            return Some(Mismatch {
+                iteration: i,
+                model: a,
+                machine: b,
+            });
         }
     }
     None
 }
-
 
 /// Counts, for every iteration, the cycles the machine is busy: from the word after the wait for
 /// the timer tick (`iter` or `siter`) to the next such word, less the cycles spent waiting. A
@@ -256,8 +275,14 @@ pub struct IterationMeter {
 impl IterationMeter {
     /// A meter for a program whose wait words are at the labels `iter` and `siter`.
     pub fn new(program: &Microprogram) -> Result<IterationMeter, HarnessError> {
-        let wait_words = [program.label("iter")? as u16, program.label("siter")? as u16];
-        Ok(IterationMeter { wait_words, ..IterationMeter::default() })
+        let wait_words = [
+            program.label("iter")? as u16,
+            program.label("siter")? as u16,
+        ];
+        Ok(IterationMeter {
+            wait_words,
+            ..IterationMeter::default()
+        })
     }
 }
 
@@ -295,7 +320,9 @@ pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, St
     for end in ["siter", "next_seg", "fault_limit"] {
         q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
     }
-    let q = q.exclude_edge(s, "iter", "iter").map_err(|e| e.to_string())?;
+    let q = q
+        .exclude_edge(s, "iter", "iter")
+        .map_err(|e| e.to_string())?;
     bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
 }
 
@@ -306,6 +333,8 @@ pub fn static_settle_bound(program: &Microprogram) -> Result<bound::Bound, Strin
     for end in ["iter", "next_seg", "done", "fault_limit"] {
         q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
     }
-    let q = q.exclude_edge(s, "siter", "siter").map_err(|e| e.to_string())?;
+    let q = q
+        .exclude_edge(s, "siter", "siter")
+        .map_err(|e| e.to_string())?;
     bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
 }

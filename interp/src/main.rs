@@ -51,7 +51,12 @@ fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Suite { root, profile, only, json } => {
+        Command::Suite {
+            root,
+            profile,
+            only,
+            json,
+        } => {
             let mut jobs = robot::job::default_suite();
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
@@ -97,8 +102,15 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             }
-            let bad = reports.iter().flat_map(|r| &r.jobs).any(|j| j.mismatch.is_some() || !j.completed);
-            if bad { ExitCode::FAILURE } else { ExitCode::SUCCESS }
+            let bad = reports
+                .iter()
+                .flat_map(|r| &r.jobs)
+                .any(|j| j.mismatch.is_some() || !j.completed);
+            if bad {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            }
         }
         Command::Codegen { root } => {
             for profile in [Profile::paper(), Profile::precision()] {

@@ -61,9 +61,12 @@ pub fn run_one(
     let mut meter = IterationMeter::new(program)?;
     let period = model.profile.cycles_per_iteration();
     let max_cycles = (run.records.len() as u64 + 100) * u64::from(period) + 100_000;
-    let machine = run_words(program, model, words, max_cycles, Some(&mut meter))?;
+    let machine = run_words(program, model, words, max_cycles, &mut meter)?;
     let mismatch = compare(&run, &machine).map(|m: Mismatch| {
-        format!("iteration {}: model {:?}, machine {:?}", m.iteration, m.model, m.machine)
+        format!(
+            "iteration {}: model {:?}, machine {:?}",
+            m.iteration, m.model, m.machine
+        )
     });
     let m = measure(&run, job, &model.geometry, &LostCriteria::default());
     // An output-unit increment at the suite's top feed (500 mm/s) spans this many iterations;
@@ -122,10 +125,15 @@ pub struct ProfileReport {
 }
 
 /// Runs the jobs for one profile; jobs the microprogram cannot do yet are listed apart.
-pub fn run_suite(root: &Path, model: &Interpolator, jobs: &[Job]) -> Result<ProfileReport, HarnessError> {
+pub fn run_suite(
+    root: &Path,
+    model: &Interpolator,
+    jobs: &[Job],
+) -> Result<ProfileReport, HarnessError> {
     let program = Microprogram::assemble(root, &model.profile.name)?;
     let bound = |r: Result<bound::Bound, String>| {
-        r.map(|b| b.worst_cycles).map_err(|e| HarnessError::Machine(format!("static bound: {e}")))
+        r.map(|b| b.worst_cycles)
+            .map_err(|e| HarnessError::Machine(format!("static bound: {e}")))
     };
     let static_iteration_cycles = bound(static_iteration_bound(&program))?;
     let static_settle_cycles = bound(static_settle_bound(&program))?;
@@ -141,8 +149,9 @@ pub fn run_suite(root: &Path, model: &Interpolator, jobs: &[Job]) -> Result<Prof
         }
     }
     let p = &model.profile;
-    let iterations_per_increment =
-        (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz)).round().max(1.0) as u64;
+    let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
+        .round()
+        .max(1.0) as u64;
     Ok(ProfileReport {
         profile: p.name.clone(),
         period_cycles: p.cycles_per_iteration(),
@@ -157,10 +166,28 @@ pub fn run_suite(root: &Path, model: &Interpolator, jobs: &[Job]) -> Result<Prof
 
 /// The summary lines of a profile.
 pub fn summary(r: &ProfileReport) -> String {
-    let worst = r.jobs.iter().map(|j| j.worst_iteration_cycles).max().unwrap_or(0);
-    let worst_inc = r.jobs.iter().map(|j| j.worst_increment_cycles).max().unwrap_or(0);
-    let worst_err = r.jobs.iter().map(|j| j.worst_path_error_mm).fold(0.0, f64::max);
-    let matched = r.jobs.iter().filter(|j| j.mismatch.is_none() && j.completed).count();
+    let worst = r
+        .jobs
+        .iter()
+        .map(|j| j.worst_iteration_cycles)
+        .max()
+        .unwrap_or(0);
+    let worst_inc = r
+        .jobs
+        .iter()
+        .map(|j| j.worst_increment_cycles)
+        .max()
+        .unwrap_or(0);
+    let worst_err = r
+        .jobs
+        .iter()
+        .map(|j| j.worst_path_error_mm)
+        .fold(0.0, f64::max);
+    let matched = r
+        .jobs
+        .iter()
+        .filter(|j| j.mismatch.is_none() && j.completed)
+        .count();
     let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
     let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
     format!(
@@ -219,6 +246,10 @@ pub fn row(r: &JobResult) -> String {
         r.worst_orientation_deg,
         if r.lost { "LOST" } else { "no" },
         r.emulated_hz / 1e6,
-        if r.mismatch.is_none() && r.completed { "yes" } else { "NO" }
+        if r.mismatch.is_none() && r.completed {
+            "yes"
+        } else {
+            "NO"
+        }
     )
 }

@@ -1,0 +1,208 @@
+//! The microprogram on the emulated machine against the golden model: step for step, within
+//! budget, bounded statically, faults, and the generated code kept fresh.
+
+use interp::harness::{
+    IterationMeter, Microprogram, compare, job_words, run_words, static_iteration_bound,
+    static_settle_bound,
+};
+use robot::job::{Job, default_suite};
+use robot::kinematics::Geometry;
+use robot::profile::Profile;
+use robot::track::{Form, Interpolator};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn model(profile: &Profile) -> Interpolator {
+    Interpolator::new(Geometry::PAPER, profile).expect("profile")
+}
+
+fn job(name: &str) -> Job {
+    default_suite()
+        .into_iter()
+        .find(|j| j.name == name)
+        .expect("suite job")
+}
+
+#[test]
+fn generated_tracking_code_is_fresh() {
+    for p in [Profile::paper(), Profile::precision()] {
+        let text = interp::codegen::generate(&model(&p)).expect("codegen");
+        let path = root().join(interp::codegen::generated_path(&p));
+        let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            on_disk == text,
+            "{} is stale: run `cargo run -p interp -- codegen` and commit it",
+            path.display()
+        );
+    }
+}
+
+/// Runs a job on the machine with the iteration meter; returns (model run, machine run, meter).
+fn run(
+    p: &Profile,
+    name: &str,
+) -> (
+    robot::track::Run,
+    interp::harness::MachineRun,
+    IterationMeter,
+    Microprogram,
+) {
+    let m = model(p);
+    let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+    let j = job(name);
+    let words = job_words(&j, &m, &program).expect("words");
+    let model_run = m.run(&j, Form::Fixed).expect("model");
+    let mut meter = IterationMeter::new(&program).expect("meter");
+    let limit =
+        (model_run.records.len() as u64 + 100) * u64::from(p.cycles_per_iteration()) + 100_000;
+    let machine = run_words(&program, &m, words, limit, &mut meter).expect("machine");
+    (model_run, machine, meter, program)
+}
+
+#[test]
+fn microprogram_matches_the_golden_model_step_for_step() {
+    for p in [Profile::paper(), Profile::precision()] {
+        for name in ["edge-x-100", "edge-y-100", "diagonal-space-100"] {
+            let (model_run, machine, _, _) = run(&p, name);
+            assert_eq!(machine.stop, emu::StopReason::Halted, "{name} {}", p.name);
+            assert_eq!(machine.fault, 0, "{name} {}", p.name);
+            assert_eq!(machine.outputs.last().map(|o| o.1), Some(1), "done code");
+            assert_eq!(
+                machine.strobes.len(),
+                model_run.records.len(),
+                "{name} {}",
+                p.name
+            );
+            assert_eq!(compare(&model_run, &machine), None, "{name} {}", p.name);
+            // The steps actually move the arm: not a stream of zeros.
+            let moved = machine.strobes.iter().filter(|s| s.1 != [0; 6]).count();
+            assert!(moved > 1000, "{name}: only {moved} iterations stepped");
+        }
+    }
+}
+
+#[test]
+fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
+    let p = Profile::paper();
+    let (model_run, machine, meter, program) = run(&p, "diagonal-space-100");
+    assert_eq!(compare(&model_run, &machine), None);
+    let period = u64::from(p.cycles_per_iteration());
+    let worst = *meter.iterations.iter().max().expect("iterations");
+    let bound = static_iteration_bound(&program)
+        .expect("bound")
+        .worst_cycles;
+    let settle = static_settle_bound(&program).expect("bound").worst_cycles;
+    assert!(
+        worst <= period,
+        "an iteration took {worst} of {period} cycles"
+    );
+    // The static bound counts the wait word's last cycle, the meter does not.
+    assert!(
+        bound >= worst + 1,
+        "static bound {bound} below the measured {worst} + 1"
+    );
+    assert!(
+        bound <= period,
+        "static bound {bound} over the {period}-cycle iteration"
+    );
+    assert!(settle < bound);
+    // One 0.1 mm increment at 500 mm/s is 10 iterations: 1,000 cycles at 5 MHz.
+    let per_increment = meter
+        .iterations
+        .windows(10)
+        .map(|w| w.iter().sum::<u64>())
+        .max()
+        .unwrap();
+    assert!(
+        per_increment <= 1000,
+        "{per_increment} cycles for one increment"
+    );
+    assert!(bound * 10 <= 1000);
+}
+
+#[test]
+fn paper_profile_stays_within_0_2_mm_on_the_machine() {
+    let p = Profile::paper();
+    for name in ["edge-x-100", "edge-z-100", "diagonal-face-100"] {
+        let (model_run, machine, _, _) = run(&p, name);
+        assert_eq!(compare(&model_run, &machine), None, "{name}");
+        // Equal step streams: the machine's joint trajectory is the model's, so its path error is.
+        let m = robot::measure::measure(
+            &model_run,
+            &job(name),
+            &Geometry::PAPER,
+            &Default::default(),
+        );
+        assert!(
+            m.report.path_error_max_mm < 0.2,
+            "{name}: {} mm",
+            m.report.path_error_max_mm
+        );
+        assert!(m.report.lost.is_none(), "{name} lost tracking");
+    }
+}
+
+#[test]
+fn a_joint_past_its_limit_raises_the_fault_and_holds_motion() {
+    let p = Profile::paper();
+    let m = model(&p);
+    let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+    let j = job("edge-x-100");
+    let mut words = job_words(&j, &m, &program).expect("words");
+    // Words 1..=6 are the counts, 7..=12 the lower limits, 13..=18 the upper limits: put
+    // theta3's upper limit just below where it starts.
+    let theta3 = words[3] as i32;
+    let n = p.counts_per_turn as i32;
+    let signed = if theta3 > n / 2 { theta3 - n } else { theta3 };
+    words[13 + 2] = (signed - 1) as u32;
+    let machine = run_words(&program, &m, words, 10_000_000, &mut ()).expect("machine");
+    assert_eq!(machine.stop, emu::StopReason::Halted);
+    assert_eq!(machine.fault, 0x101, "the limit fault code");
+    assert!(
+        machine.strobes.is_empty(),
+        "no step may be strobed after a limit fault"
+    );
+    assert_eq!(machine.outputs.last().map(|o| o.1), Some(0x101));
+}
+
+#[test]
+fn first_increment_trace_and_suite_cycle_report() {
+    let p = Profile::paper();
+    let (_, machine, meter, program) = run(&p, "edge-x-100");
+    // The trace of iterations 1..=10 (one 0.1 mm increment at 500 mm/s).
+    let from = machine.strobes[0].0 + 1;
+    let to = machine.strobes[10].0 + 1;
+    let m = model(&p);
+    let words = job_words(&job("edge-x-100"), &m, &program).expect("words");
+    let filter = emu::trace::TraceFilter {
+        from_cycle: from,
+        to_cycle: to,
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    {
+        let mut trace = emu::trace::TextTrace::new(&mut out, filter);
+        run_words(&program, &m, words, to + 10, &mut trace).expect("traced run");
+    }
+    let text = String::from_utf8(out).expect("utf-8");
+    let lines = text.lines().count() as u64;
+    assert_eq!(
+        lines,
+        to - from,
+        "one trace line per cycle of the ten iterations"
+    );
+    insta::assert_snapshot!("first_increment_edge_x_100_paper", text);
+    // The cycle report: busy cycles of the first iterations and the static bounds.
+    let report = format!(
+        "static iteration bound: {}\nstatic settle bound: {}\nfirst 20 iterations: {:?}\nworst: {}\niterations: {}\n",
+        static_iteration_bound(&program).unwrap().worst_cycles,
+        static_settle_bound(&program).unwrap().worst_cycles,
+        &meter.iterations[..20],
+        meter.iterations.iter().max().unwrap(),
+        meter.iterations.len(),
+    );
+    insta::assert_snapshot!("cycle_report_edge_x_100_paper", report);
+}
