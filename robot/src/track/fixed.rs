@@ -1,0 +1,207 @@
+//! The bit-exact fixed-point tracker: the golden model of the microprogram.
+//!
+//! Word widths (all two's complement, arithmetic modulo 2^32 like the Am2901 datapath):
+//! * joint counters: counts `0..N`, N < 2^20 (20-bit up/down counters); sums and table indices
+//!   modulo N (the angle unit's adders and the index adder with its modulo-N correction);
+//! * table words: i32 (see [`crate::tables`]);
+//! * `CR2M`: 32 bits modulo 2^32 (`CR^2 - a1^2 - a2^2 - a3^2` may wrap; only `HCR` must fit in
+//!   31 bits, it does while the arm is within a few mm of the reference);
+//! * `XR2`, `YR2`, `ZR2` (twice the reference coordinates in DDA units): at most 2 * 940 mm /
+//!   0.025 mm = 75,200 for both built-in profiles, 18 bits with sign;
+//! * `X2F`, `Y2F`, `ZF` (fine position words): at most 2 * 940 mm / 0.0015625 mm = 1.2 * 10^6,
+//!   22 bits; every sum of position terms stays below 2^22;
+//! * orientation sums: at most 14 * 2^(K+1) < 2^25 for K = 20.
+//!
+//! No floating point is used once the job is loaded.
+
+use super::program::{Decision, IterationProgram, Lever, Register, sum_terms};
+use super::{
+    AngleCounters, Axis, Inputs, MachineLoad, Record, ReferenceInput, Tracker, comparators,
+};
+use crate::tables::Tables;
+
+/// The fixed-point tracker (one job, from its [`MachineLoad`]).
+#[derive(Debug, Clone)]
+pub struct FixedTracker<'t> {
+    tables: &'t Tables,
+    program: &'t IterationProgram,
+    counters: AngleCounters,
+    k: [u32; 8],
+    /// `CR^2 - C0`, R^2 units, modulo 2^32.
+    cr2m: i32,
+    /// Twice the reference coordinates, DDA units.
+    r2: [i32; 3],
+    /// Twice X and Y, and Z, of the reference in fine units.
+    fine: [i32; 3],
+    fine_step: [i32; 3],
+    az2: i32,
+    bands: [i32; 6],
+    fault: bool,
+    iteration: u64,
+}
+
+impl<'t> FixedTracker<'t> {
+    /// A tracker with the machine state `load` (what the host writes at job start).
+    pub fn new(
+        tables: &'t Tables,
+        program: &'t IterationProgram,
+        load: &MachineLoad,
+    ) -> FixedTracker<'t> {
+        FixedTracker {
+            tables,
+            program,
+            counters: load.counters.clone(),
+            k: load.k,
+            cr2m: load.cr2m,
+            r2: load.reference2,
+            fine: load.fine,
+            fine_step: load.fine_step,
+            az2: load.az2,
+            bands: load.bands,
+            fault: false,
+            iteration: 0,
+        }
+    }
+
+    /// The reference update for one DDA axis step (X = 0): two cycles for CR^2 (kept by adds,
+    /// `(X+1)^2 - X^2 = 2X + 1`) and one for the fine word.
+    fn reference_step(&mut self, axis: usize, step: i8) {
+        match step {
+            1 => {
+                // CR2M + XR2 + 1 (carry in), then XR2 + 2.
+                self.cr2m = self.cr2m.wrapping_add(self.r2[axis]).wrapping_add(1);
+                self.r2[axis] = self.r2[axis].wrapping_add(2);
+                self.fine[axis] = self.fine[axis].wrapping_add(self.fine_step[axis]);
+            }
+            -1 => {
+                // XR2 - 2, then CR2M - XR2 - 1 (SUBR with carry in 0): -2X + 1.
+                self.r2[axis] = self.r2[axis].wrapping_sub(2);
+                self.cr2m = self.cr2m.wrapping_sub(self.r2[axis]).wrapping_sub(1);
+                self.fine[axis] = self.fine[axis].wrapping_sub(self.fine_step[axis]);
+            }
+            _ => {}
+        }
+    }
+
+    fn register(&self, r: Register) -> i32 {
+        match r {
+            Register::Cr2m => self.cr2m,
+            Register::X2f => self.fine[0],
+            Register::Y2f => self.fine[1],
+            Register::Zf => self.fine[2],
+            Register::Az2 => self.az2,
+        }
+    }
+
+    /// The step former for one decision: E, its error sign (with the dead band) and the lever.
+    fn decide(&self, d: &Decision, c: &[u32; 6], band: i32) -> (i32, i8, i8) {
+        let e = d.evaluate(self.tables, c, &self.k, &|r| self.register(r));
+        let err = fixed_error_sign(e, band);
+        let (_, s1neg, c1neg) = comparators(c[0], self.counters.n);
+        let lever = match &d.lever {
+            Lever::Sum { terms, .. } => {
+                if sum_terms(0, terms, self.tables, c, &self.k) < 0 {
+                    -1
+                } else {
+                    1
+                }
+            }
+            Lever::MinusSignS1 => {
+                if s1neg {
+                    1
+                } else {
+                    -1
+                }
+            }
+            Lever::SignC1 => {
+                if c1neg {
+                    -1
+                } else {
+                    1
+                }
+            }
+            Lever::Plus => 1,
+            Lever::Minus => -1,
+        };
+        (e, err, lever)
+    }
+}
+
+/// The step former's error sign: `sign(E)` without a band; with a band `D`, `+1` when
+/// `E - D > 0`, `-1` when `E + D < 0` (the second word adds `2D` to `E - D`), else 0.
+pub fn fixed_error_sign(e: i32, band: i32) -> i8 {
+    if band == 0 {
+        return e.signum() as i8;
+    }
+    let low = e.wrapping_sub(band);
+    let high = low.wrapping_add(band.wrapping_mul(2));
+    if low > 0 {
+        1
+    } else if high < 0 {
+        -1
+    } else {
+        0
+    }
+}
+
+impl Tracker for FixedTracker<'_> {
+    fn iterate(&mut self, input: &ReferenceInput) -> Record {
+        for axis in 0..3 {
+            self.reference_step(axis, input.steps[axis]);
+        }
+        let c = self.counters.counts;
+        let match_x = match input.theta1_axis {
+            Some(axis) => axis == Axis::X,
+            None => comparators(c[0], self.counters.n).0,
+        };
+        let mut e = [0i32; 6];
+        let mut levers = [0i8; 6];
+        let mut steps = [0i8; 6];
+        for d in self.program.decisions(match_x) {
+            let (value, err, lever) = self.decide(d, &c, self.bands[d.joint]);
+            e[d.joint] = value;
+            levers[d.joint] = lever;
+            steps[d.joint] = -lever * err;
+        }
+        self.fault |= self.counters.limit();
+        if self.fault {
+            steps = [0; 6];
+        }
+        let record = Record {
+            iteration: self.iteration,
+            segment: input.segment,
+            reference: input.position,
+            dda_clock: input.clock,
+            reference_steps: input.steps,
+            counts: self.counters.signed_counts(),
+            e: Inputs::Fixed(e),
+            levers,
+            steps,
+            theta1_axis: if match_x { Axis::X } else { Axis::Y },
+            fault: self.fault,
+        };
+        self.counters.apply(&steps);
+        self.iteration += 1;
+        record
+    }
+
+    fn counts(&self) -> [i32; 6] {
+        self.counters.signed_counts()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_sign_with_and_without_band() {
+        assert_eq!(fixed_error_sign(5, 0), 1);
+        assert_eq!(fixed_error_sign(-5, 0), -1);
+        assert_eq!(fixed_error_sign(0, 0), 0);
+        assert_eq!(fixed_error_sign(3, 3), 0);
+        assert_eq!(fixed_error_sign(4, 3), 1);
+        assert_eq!(fixed_error_sign(-3, 3), 0);
+        assert_eq!(fixed_error_sign(-4, 3), -1);
+    }
+}

@@ -1,0 +1,731 @@
+//! The fixed-point iteration as data: every table term, register operand, lever and dead band
+//! of the six decisions, in the order the machine does them.
+//!
+//! [`IterationProgram::new`] builds the list for one set of tables; the fixed-point tracker
+//! executes it term by term, [`IterationProgram::cycles`] counts its cycles and
+//! [`IterationProgram::listing_markdown`] prints it for `docs/algorithm.md`. The microprogram
+//! implements the same list: one table lookup and one ALU add per term.
+
+use crate::profile::{BandWord, Profile, Theta2Lever};
+use crate::tables::{TableId, Tables};
+use serde::Serialize;
+use std::fmt::{self, Write as _};
+
+/// An index adder operand: a joint counter or one of the sums the angle unit forms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum AngleSource {
+    /// 0.
+    Zero,
+    /// theta1.
+    T1,
+    /// theta2.
+    T2,
+    /// theta3.
+    T3,
+    /// theta4.
+    T4,
+    /// theta5.
+    T5,
+    /// theta6.
+    T6,
+    /// theta2 + theta3.
+    T23,
+    /// theta3 + theta4.
+    T34,
+    /// theta2 + theta3 + theta4.
+    T234,
+}
+
+impl AngleSource {
+    /// The name the microword uses (`ZERO`, `T1`, ..., `T234`).
+    pub fn name(self) -> &'static str {
+        match self {
+            AngleSource::Zero => "ZERO",
+            AngleSource::T1 => "T1",
+            AngleSource::T2 => "T2",
+            AngleSource::T3 => "T3",
+            AngleSource::T4 => "T4",
+            AngleSource::T5 => "T5",
+            AngleSource::T6 => "T6",
+            AngleSource::T23 => "T23",
+            AngleSource::T34 => "T34",
+            AngleSource::T234 => "T234",
+        }
+    }
+
+    /// The operand's value in counts `0..n` for the counters `c` (the angle unit's adders).
+    #[inline]
+    pub fn value(self, c: &[u32; 6], n: u32) -> u32 {
+        let sum = |a: u32, b: u32| {
+            let s = a + b;
+            if s >= n { s - n } else { s }
+        };
+        match self {
+            AngleSource::Zero => 0,
+            AngleSource::T1 => c[0],
+            AngleSource::T2 => c[1],
+            AngleSource::T3 => c[2],
+            AngleSource::T4 => c[3],
+            AngleSource::T5 => c[4],
+            AngleSource::T6 => c[5],
+            AngleSource::T23 => sum(c[1], c[2]),
+            AngleSource::T34 => sum(c[2], c[3]),
+            AngleSource::T234 => sum(sum(c[1], c[2]), c[3]),
+        }
+    }
+}
+
+/// The constant angle registers K0..K7, loaded by the host at job start (counts).
+///
+/// K0 reads zero. With the approach vector `a = (cos psi cos alpha, cos psi sin alpha, sin psi)`
+/// and the orientation vector `o = (cos chi cos beta, cos chi sin beta, sin chi)`:
+/// K1 = psi - alpha, K2 = -alpha - psi, K3 = chi - beta, K4 = -beta - chi, K5 = chi; K6 and K7
+/// are unused (zero).
+pub mod kreg {
+    /// Zero.
+    pub const ZERO: u8 = 0;
+    /// psi - alpha.
+    pub const PSI_MINUS_ALPHA: u8 = 1;
+    /// -alpha - psi.
+    pub const MINUS_ALPHA_MINUS_PSI: u8 = 2;
+    /// chi - beta.
+    pub const CHI_MINUS_BETA: u8 = 3;
+    /// -beta - chi.
+    pub const MINUS_BETA_MINUS_CHI: u8 = 4;
+    /// chi.
+    pub const CHI: u8 = 5;
+    /// Names, by register number.
+    pub const NAMES: [&str; 8] = [
+        "0",
+        "psi-alpha",
+        "-alpha-psi",
+        "chi-beta",
+        "-beta-chi",
+        "chi",
+        "-",
+        "-",
+    ];
+}
+
+/// One table term of a sum: `± T[(P + s Q + K + c N/4) mod N]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Term {
+    /// The table.
+    pub table: TableId,
+    /// Index adder operand P.
+    pub p: AngleSource,
+    /// Sign of Q in the index: true for minus.
+    pub minus_q: bool,
+    /// Index adder operand Q.
+    pub q: AngleSource,
+    /// Constant angle register, 0..=7.
+    pub k: u8,
+    /// Add a quarter turn (read the sine table as a cosine).
+    pub cos: bool,
+    /// Subtract the word from the accumulator instead of adding it.
+    pub subtract: bool,
+}
+
+impl Term {
+    fn new(
+        table: TableId,
+        p: AngleSource,
+        minus_q: bool,
+        q: AngleSource,
+        k: u8,
+        cos: bool,
+        subtract: bool,
+    ) -> Term {
+        Term {
+            table,
+            p,
+            minus_q,
+            q,
+            k,
+            cos,
+            subtract,
+        }
+    }
+
+    /// `+ T[P]` or `+ T[P + N/4]`.
+    fn plus(table: TableId, p: AngleSource, cos: bool) -> Term {
+        Term::new(table, p, false, AngleSource::Zero, 0, cos, false)
+    }
+
+    /// The same term subtracted.
+    fn negated(self) -> Term {
+        Term {
+            subtract: !self.subtract,
+            ..self
+        }
+    }
+
+    /// The table index for counters `c` and constant registers `k`, counts per turn `n`: the
+    /// index adder with its modulo-N correction.
+    #[inline]
+    pub fn index(&self, c: &[u32; 6], k: &[u32; 8], n: u32) -> u32 {
+        let n64 = n as u64;
+        let p = self.p.value(c, n) as u64;
+        let q = self.q.value(c, n) as u64;
+        let q = if self.minus_q { (n64 - q) % n64 } else { q };
+        let quarter = if self.cos { n64 / 4 } else { 0 };
+        ((p + q + k[self.k as usize] as u64 + quarter) % n64) as u32
+    }
+}
+
+impl fmt::Display for Term {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} {}[{} {} {} + K{}{}]",
+            if self.subtract { '-' } else { '+' },
+            self.table,
+            self.p.name(),
+            if self.minus_q { '-' } else { '+' },
+            self.q.name(),
+            self.k,
+            if self.cos { " + N/4" } else { "" }
+        )
+    }
+}
+
+/// A register of the Am2901 file that a decision starts its sum from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum Register {
+    /// `CR^2 - (a1^2 + a2^2 + a3^2)`, R^2 units, modulo 2^32.
+    Cr2m,
+    /// Reference Z, fine position units.
+    Zf,
+    /// Twice the reference X, fine position units.
+    X2f,
+    /// Twice the reference Y, fine position units.
+    Y2f,
+    /// `2 az = 2^(K+1) sin psi`, loaded at job start.
+    Az2,
+}
+
+impl Register {
+    /// Name, for listings.
+    pub fn name(self) -> &'static str {
+        match self {
+            Register::Cr2m => "CR2M",
+            Register::Zf => "ZF",
+            Register::X2f => "X2F",
+            Register::Y2f => "Y2F",
+            Register::Az2 => "AZ2",
+        }
+    }
+}
+
+/// How a decision's accumulator starts, in the cycle of its first term.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Start {
+    /// From zero (the first term is loaded).
+    Zero,
+    /// From the register.
+    Plus(Register),
+    /// From the negated register (the first term minus the register).
+    Minus(Register),
+}
+
+/// Where a joint's lever sign comes from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub enum Lever {
+    /// The sign of a table sum (the step former's FSIGN: negative when the sum's sign bit is
+    /// set, otherwise positive).
+    Sum {
+        /// What the sum is.
+        name: &'static str,
+        /// Its terms.
+        terms: Vec<Term>,
+    },
+    /// From the theta1 comparator S1NEG: `+1` when sin theta1 < 0, else `-1` (`-sign(s1)`).
+    MinusSignS1,
+    /// From the theta1 comparator C1NEG: `-1` when cos theta1 < 0, else `+1` (`sign(c1)`).
+    SignC1,
+    /// Constant `+1` in the working range.
+    Plus,
+    /// Constant `-1` in the working range.
+    Minus,
+}
+
+/// One joint's decision: the quantity `E` (a sum of table terms and a register), its dead band
+/// and its lever; the step is `-lever * sign(E)`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Decision {
+    /// The joint, 0 for theta1.
+    pub joint: usize,
+    /// What E is.
+    pub quantity: &'static str,
+    /// The accumulator's start.
+    pub start: Start,
+    /// The table terms, in order.
+    pub terms: Vec<Term>,
+    /// Which dead band applies to E.
+    pub band: BandWord,
+    /// The lever.
+    pub lever: Lever,
+}
+
+impl Decision {
+    /// Evaluates E for counters `c` (wrapping 32-bit arithmetic, the machine's order).
+    #[inline]
+    pub fn evaluate(
+        &self,
+        tables: &Tables,
+        c: &[u32; 6],
+        k: &[u32; 8],
+        registers: &impl Fn(Register) -> i32,
+    ) -> i32 {
+        let mut acc = match self.start {
+            Start::Zero => 0i32,
+            Start::Plus(r) => registers(r),
+            Start::Minus(r) => registers(r).wrapping_neg(),
+        };
+        acc = sum_terms(acc, &self.terms, tables, c, k);
+        acc
+    }
+}
+
+/// Adds the terms to `acc`, modulo 2^32.
+#[inline]
+pub fn sum_terms(mut acc: i32, terms: &[Term], tables: &Tables, c: &[u32; 6], k: &[u32; 8]) -> i32 {
+    let n = tables.counts_per_turn;
+    for t in terms {
+        let v = tables.lookup(t.table, t.index(c, k, n));
+        acc = if t.subtract {
+            acc.wrapping_sub(v)
+        } else {
+            acc.wrapping_add(v)
+        };
+    }
+    acc
+}
+
+/// The whole iteration: the decisions in machine order (theta3, theta2, theta1 by X or by Y,
+/// theta4, theta5, theta6).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IterationProgram {
+    /// theta3: `HCR = CR^2 - GR^2`, lever `sign(ARM)`.
+    pub theta3: Decision,
+    /// theta2: `Z - Zref`, lever `sign(ZAM)`.
+    pub theta2: Decision,
+    /// theta1 matching X: `2X - 2Xref`, lever `-sign(s1)`.
+    pub theta1_x: Decision,
+    /// theta1 matching Y: `2Y - 2Yref`, lever `sign(c1)`.
+    pub theta1_y: Decision,
+    /// theta4: `2 S234 S5 - 2 az`, lever `+1`.
+    pub theta4: Decision,
+    /// theta5: `2 C5 - 2 SMC`, lever `-1`.
+    pub theta5: Decision,
+    /// theta6: `4 C6 - 4 CSC`, lever `-1`.
+    pub theta6: Decision,
+}
+
+/// The cycle estimate of one iteration (the microprogram is the measurement).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct CycleEstimate {
+    /// Table terms, one cycle each (levers included).
+    pub lookups: u32,
+    /// Cycles before the first table word is on the D bus (the table latency).
+    pub pipeline_fill: u32,
+    /// Two more cycles per decision with a non-zero dead band (`E - D` and `E + D`, not stored).
+    pub dead_band: u32,
+    /// Reference update per DDA axis step: 2 cycles for CR^2, 1 for the fine word.
+    pub per_axis_step: u32,
+    /// The DDA's own work in an iteration with a clock (an estimate, see [`DDA_CYCLES`]).
+    pub dda: u32,
+    /// Everything with no DDA clock: lookups, fill, dead bands and the feed-rate accumulator.
+    pub best: u32,
+    /// Everything with a DDA clock that steps all three axes: the worst iteration.
+    pub worst: u32,
+    /// The profile's cycles per iteration.
+    pub available: u32,
+}
+
+/// Table latency of the machine (`MachineConfig::table_latency`).
+pub const TABLE_LATENCY: u32 = 2;
+
+/// The DDA's cycles in an iteration, estimated from the register operations `robot::dda`
+/// lists for a line: the deceleration compare, the ramp add and its limit compare, and the
+/// feed-rate accumulator add (4, every iteration); on a clock the clock counters (2) and one
+/// remainder add per axis (3).
+pub const DDA_CYCLES: (u32, u32) = (4, 9);
+
+impl IterationProgram {
+    /// The decisions for `tables` (the repeat of the R12 term depends on the profile's R^2 scale)
+    /// and the theta2 lever rule.
+    pub fn new(tables: &Tables, theta2_lever: Theta2Lever) -> IterationProgram {
+        use AngleSource::*;
+        use TableId::*;
+        let t = Term::new;
+        let mut reach = Vec::new();
+        for _ in 0..tables.r12_repeat {
+            reach.push(Term::plus(R12, T3, true).negated());
+        }
+        reach.push(Term::plus(R13, T34, true).negated());
+        reach.push(Term::plus(R23, T4, true).negated());
+        let theta3 = Decision {
+            joint: 2,
+            quantity: "HCR = CR^2 - GR^2",
+            start: Start::Plus(Register::Cr2m),
+            terms: reach,
+            band: BandWord::Reach,
+            lever: Lever::Sum {
+                name: "ARM = a2 s3 + a3 s34",
+                terms: vec![Term::plus(A2, T3, false), Term::plus(A3, T34, false)],
+            },
+        };
+        let theta2 = Decision {
+            joint: 1,
+            quantity: "Z - Zref",
+            start: Start::Minus(Register::Zf),
+            terms: vec![
+                Term::plus(A1, T2, false),
+                Term::plus(A2, T23, false),
+                Term::plus(A3, T234, false),
+            ],
+            band: BandWord::Z,
+            lever: match theta2_lever {
+                Theta2Lever::Zam => Lever::Sum {
+                    name: "ZAM = r = a1 c2 + a2 c23 + a3 c234",
+                    terms: vec![
+                        Term::plus(A1, T2, true),
+                        Term::plus(A2, T23, true),
+                        Term::plus(A3, T234, true),
+                    ],
+                },
+                Theta2Lever::Constant => Lever::Plus,
+            },
+        };
+        // 2 r c1 = sum_i a_i [cos(th1 + Th_i) + cos(th1 - Th_i)], 2 r s1 likewise with sines.
+        let lateral = |cos: bool| {
+            let mut v = Vec::new();
+            for (table, q) in [(A1, T2), (A2, T23), (A3, T234)] {
+                v.push(t(table, T1, false, q, 0, cos, false));
+                v.push(t(table, T1, true, q, 0, cos, false));
+            }
+            v
+        };
+        let theta1_x = Decision {
+            joint: 0,
+            quantity: "2X - 2Xref",
+            start: Start::Minus(Register::X2f),
+            terms: lateral(true),
+            band: BandWord::Lateral,
+            lever: Lever::MinusSignS1,
+        };
+        let theta1_y = Decision {
+            joint: 0,
+            quantity: "2Y - 2Yref",
+            start: Start::Minus(Register::Y2f),
+            terms: lateral(false),
+            band: BandWord::Lateral,
+            lever: Lever::SignC1,
+        };
+        // 2 S234 S5 = cos(th234 - th5) - cos(th234 + th5).
+        let theta4 = Decision {
+            joint: 3,
+            quantity: "2 S234 S5 - 2 az",
+            start: Start::Minus(Register::Az2),
+            terms: vec![
+                t(U, T234, true, T5, 0, true, false),
+                t(U, T234, false, T5, 0, true, true),
+            ],
+            band: BandWord::Orientation2,
+            lever: Lever::Plus,
+        };
+        // 2 SMC = 2 cos psi sin(th1 - alpha) = sin(th1 + psi - alpha) + sin(th1 - alpha - psi).
+        let theta5 = Decision {
+            joint: 4,
+            quantity: "2 C5 - 2 SMC",
+            start: Start::Zero,
+            terms: vec![
+                Term::plus(U2, T5, true),
+                t(U, T1, false, Zero, kreg::PSI_MINUS_ALPHA, false, true),
+                t(U, T1, false, Zero, kreg::MINUS_ALPHA_MINUS_PSI, false, true),
+            ],
+            band: BandWord::Orientation2,
+            lever: Lever::Minus,
+        };
+        // 4 CSC = 4 C234 sin chi - 4 S234 cos chi cos(th1 - beta)
+        //       = 2 sin(th234 + chi) + 2 sin(chi - th234)
+        //         - sin(th234 + th1 + chi - beta) - sin(th234 + th1 - beta - chi)
+        //         + sin(th1 - th234 + chi - beta) + sin(th1 - th234 - beta - chi).
+        let theta6 = Decision {
+            joint: 5,
+            quantity: "4 C6 - 4 CSC",
+            start: Start::Zero,
+            terms: vec![
+                Term::plus(U4, T6, true),
+                t(U2, T234, false, Zero, kreg::CHI, false, true),
+                t(U2, Zero, true, T234, kreg::CHI, false, true),
+                t(U, T234, false, T1, kreg::CHI_MINUS_BETA, false, false),
+                t(U, T234, false, T1, kreg::MINUS_BETA_MINUS_CHI, false, false),
+                t(U, T1, true, T234, kreg::CHI_MINUS_BETA, false, true),
+                t(U, T1, true, T234, kreg::MINUS_BETA_MINUS_CHI, false, true),
+            ],
+            band: BandWord::Orientation4,
+            lever: Lever::Minus,
+        };
+        IterationProgram {
+            theta3,
+            theta2,
+            theta1_x,
+            theta1_y,
+            theta4,
+            theta5,
+            theta6,
+        }
+    }
+
+    /// The decisions one iteration runs, in order, with theta1 matching X (`true`) or Y.
+    pub fn decisions(&self, match_x: bool) -> [&Decision; 6] {
+        [
+            &self.theta3,
+            &self.theta2,
+            if match_x {
+                &self.theta1_x
+            } else {
+                &self.theta1_y
+            },
+            &self.theta4,
+            &self.theta5,
+            &self.theta6,
+        ]
+    }
+
+    /// Counts the cycles of one iteration for `profile` (its dead bands and cycles available).
+    pub fn cycles(&self, profile: &Profile) -> CycleEstimate {
+        let decisions = self.decisions(true);
+        let lookups = decisions
+            .iter()
+            .map(|d| {
+                d.terms.len()
+                    + match &d.lever {
+                        Lever::Sum { terms, .. } => terms.len(),
+                        _ => 0,
+                    }
+            })
+            .sum::<usize>() as u32;
+        let dead_band = 2 * decisions
+            .iter()
+            .filter(|d| profile.dead_band.lsb(d.band, profile) != 0)
+            .count() as u32;
+        let per_axis_step = 3;
+        // The strobe rides on the word of the last term.
+        let fixed = lookups + TABLE_LATENCY + dead_band;
+        CycleEstimate {
+            lookups,
+            pipeline_fill: TABLE_LATENCY,
+            dead_band,
+            per_axis_step,
+            dda: DDA_CYCLES.1,
+            best: fixed + DDA_CYCLES.0,
+            worst: fixed + 3 * per_axis_step + DDA_CYCLES.1,
+            available: profile.cycles_per_iteration(),
+        }
+    }
+
+    /// The operation list of one iteration for `profile`, cycle by cycle, as Markdown (for
+    /// `docs/algorithm.md`): every lookup with its index adder operands, every ALU operation and
+    /// what the step former latches.
+    pub fn listing_markdown(&self, profile: &Profile) -> String {
+        let mut s = String::new();
+        let mut cycle = 0u32;
+        s.push_str("| cycle | joint | ALU (F = ...) | table | P | s | Q | K | c | step former |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+        let lookup_row =
+            |s: &mut String, cycle: &str, joint: usize, alu: &str, t: &Term, latch: &str| {
+                let _ = writeln!(
+                    s,
+                    "| {cycle} | theta{} | {alu} | {} | {} | {} | {} | K{} ({}) | {} | {latch} |",
+                    joint + 1,
+                    t.table,
+                    t.p.name(),
+                    if t.minus_q { "-" } else { "+" },
+                    t.q.name(),
+                    t.k,
+                    kreg::NAMES[t.k as usize],
+                    u8::from(t.cos),
+                );
+            };
+        let alu_row = |s: &mut String, cycle: &str, joint: usize, alu: &str, latch: &str| {
+            let _ = writeln!(
+                s,
+                "| {cycle} | theta{} | {alu} | | | | | | | {latch} |",
+                joint + 1
+            );
+        };
+        let emit = |s: &mut String, d: &Decision, cycle: &mut u32, mark: &str| {
+            let band = profile.dead_band.lsb(d.band, profile);
+            let j = d.joint + 1;
+            let n = d.terms.len();
+            for (i, t) in d.terms.iter().enumerate() {
+                let op = if t.subtract { "- T" } else { "+ T" };
+                let alu = match (i, d.start) {
+                    (0, Start::Zero) => {
+                        if t.subtract {
+                            "-T".to_string()
+                        } else {
+                            "T".to_string()
+                        }
+                    }
+                    (0, Start::Plus(r)) => format!("{} {op}", r.name()),
+                    (0, Start::Minus(r)) => format!("-{} {op}", r.name()),
+                    _ => format!("F {op}"),
+                };
+                let latch = if i + 1 == n && band == 0 {
+                    format!("ERR: err{j} = sign(F), E = {}", d.quantity)
+                } else {
+                    String::new()
+                };
+                *cycle += 1;
+                lookup_row(s, &format!("{cycle}{mark}"), d.joint, &alu, t, &latch);
+            }
+            if band != 0 {
+                *cycle += 1;
+                alu_row(
+                    s,
+                    &format!("{cycle}{mark}"),
+                    d.joint,
+                    &format!("E - D{j} (D{j} = {band}; not stored)"),
+                    &format!("EHI: err{j} = +1 if F > 0, else 0; E = {}", d.quantity),
+                );
+                *cycle += 1;
+                alu_row(
+                    s,
+                    &format!("{cycle}{mark}"),
+                    d.joint,
+                    &format!("E + D{j} (not stored)"),
+                    &format!("ELO: err{j} = -1 if F < 0"),
+                );
+            }
+            match &d.lever {
+                Lever::Sum { name, terms } => {
+                    for (i, t) in terms.iter().enumerate() {
+                        let alu = if i == 0 { "T" } else { "F + T" };
+                        let latch = if i + 1 == terms.len() {
+                            format!("FSIGN: lever{} = sign({name})", d.joint + 1)
+                        } else {
+                            String::new()
+                        };
+                        *cycle += 1;
+                        lookup_row(s, &format!("{cycle}{mark}"), d.joint, alu, t, &latch);
+                    }
+                }
+                Lever::MinusSignS1 => {
+                    let _ = writeln!(
+                        s,
+                        "| (with E) | theta{} | | | | | | | | COND S1NEG, pol FALSE: lever = -sign(s1) |",
+                        d.joint + 1
+                    );
+                }
+                Lever::SignC1 => {
+                    let _ = writeln!(
+                        s,
+                        "| (with E) | theta{} | | | | | | | | COND C1NEG: lever = sign(c1) |",
+                        d.joint + 1
+                    );
+                }
+                Lever::Plus => {
+                    let _ = writeln!(
+                        s,
+                        "| (with E) | theta{} | | | | | | | | POS: lever = +1 |",
+                        d.joint + 1
+                    );
+                }
+                Lever::Minus => {
+                    let _ = writeln!(
+                        s,
+                        "| (with E) | theta{} | | | | | | | | NEG: lever = -1 |",
+                        d.joint + 1
+                    );
+                }
+            }
+        };
+        emit(&mut s, &self.theta3, &mut cycle, "");
+        emit(&mut s, &self.theta2, &mut cycle, "");
+        let branch = cycle;
+        emit(&mut s, &self.theta1_x, &mut cycle, "");
+        let mut y_cycle = branch;
+        emit(&mut s, &self.theta1_y, &mut y_cycle, "'");
+        emit(&mut s, &self.theta4, &mut cycle, "");
+        emit(&mut s, &self.theta5, &mut cycle, "");
+        emit(&mut s, &self.theta6, &mut cycle, "");
+        let _ = writeln!(
+            s,
+            "| (with {cycle}) | all | | | | | | | | STEP: strobe, step_j = -lever_j err_j, counters count |"
+        );
+        let shift = profile.position_fraction_bits - profile.dda_fraction_bits;
+        let _ = writeln!(
+            s,
+            "\nRows marked ' are the Y branch of theta1 (taken when the comparator T1XY is false, or by the per-segment flag), in place of the X rows with the same numbers. \
+             The first table word reaches the D bus {TABLE_LATENCY} cycles after its lookup starts: add {TABLE_LATENCY} cycles of fill before cycle 1.\n\n\
+             Reference update, before the decisions, per DDA step of one axis (X shown; Y and Z alike, ZF by 2^{shift}):\n\n\
+             | DDA step | cycle | ALU |\n|---|---|---|\n\
+             | +1 | 1 | CR2M = CR2M + XR2 + 1 (carry in 1) |\n\
+             | +1 | 2 | XR2 = XR2 + 2 |\n\
+             | +1 | 3 | X2F = X2F + 2^{} |\n\
+             | -1 | 1 | XR2 = XR2 - 2 |\n\
+             | -1 | 2 | CR2M = CR2M - XR2 - 1 (SUBR, carry in 0) |\n\
+             | -1 | 3 | X2F = X2F - 2^{} |",
+            shift + 1,
+            shift + 1
+        );
+        s
+    }
+}
+
+/// The generated part of `docs/algorithm.md` for one profile: the operation list and the cycle
+/// estimate.
+pub fn document_section(profile: &Profile, program: &IterationProgram) -> String {
+    let c = program.cycles(profile);
+    format!(
+        "{}\nCycle estimate ({}): {} table terms + {} fill + {} dead band = {} cycles of tracking (the strobe rides \
+         on the last word); + {} per DDA axis step (up to 3) and {} to {} for the DDA itself: **{} to {} of {} available**.\n",
+        program.listing_markdown(profile),
+        profile.name,
+        c.lookups,
+        c.pipeline_fill,
+        c.dead_band,
+        c.lookups + c.pipeline_fill + c.dead_band,
+        c.per_axis_step,
+        DDA_CYCLES.0,
+        DDA_CYCLES.1,
+        c.best,
+        c.worst,
+        c.available
+    )
+}
+
+/// The fence lines around a generated section.
+pub fn fences(profile_name: &str) -> (String, String) {
+    (
+        format!(
+            "<!-- BEGIN GENERATED by `robot program --profile {profile_name}`: do not edit -->"
+        ),
+        format!("<!-- END GENERATED {profile_name} -->"),
+    )
+}
+
+/// The text between the fences of `profile_name` in `doc`, if both are there.
+pub fn generated_section<'d>(doc: &'d str, profile_name: &str) -> Option<&'d str> {
+    let (begin, end) = fences(profile_name);
+    let start = doc.find(&begin)? + begin.len();
+    let stop = start + doc[start..].find(&end)?;
+    Some(doc[start..stop].trim_matches('\n'))
+}
+
+/// `doc` with the section of `profile_name` replaced by `content` (`None` without the fences).
+pub fn replace_generated(doc: &str, profile_name: &str, content: &str) -> Option<String> {
+    let (begin, end) = fences(profile_name);
+    let start = doc.find(&begin)? + begin.len();
+    let stop = start + doc[start..].find(&end)?;
+    Some(format!(
+        "{}\n{}\n{}",
+        &doc[..start],
+        content.trim_matches('\n'),
+        &doc[stop..]
+    ))
+}
