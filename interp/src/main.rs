@@ -34,6 +34,31 @@ enum Command {
         #[arg(long)]
         json: Option<String>,
     },
+    /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
+    /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
+    Tables {
+        /// Profile.
+        #[arg(long, default_value = "paper")]
+        profile: String,
+        /// Output directory.
+        #[arg(short, long)]
+        output: String,
+    },
+    /// Write the mailbox words of a suite job (or a job file) for `uemu run --mailbox-file`.
+    Words {
+        /// Profile.
+        #[arg(long, default_value = "paper")]
+        profile: String,
+        /// A default-suite job name, or a job file (.toml).
+        #[arg(long)]
+        job: String,
+        /// Workspace root (where microcode/ is: the entry points come from its symbols).
+        #[arg(long, default_value = ".")]
+        root: String,
+        /// Output file.
+        #[arg(short, long)]
+        output: String,
+    },
     /// Regenerate the tracking iteration's microcode (microcode/generated/) from the golden model.
     Codegen {
         /// Workspace root.
@@ -48,9 +73,114 @@ fn write_atomic(path: &Path, text: &str) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
+fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
+
+fn load_model(profile: &str) -> Result<Interpolator, ExitCode> {
+    let Some(p) = Profile::builtin(profile) else {
+        eprintln!("error: unknown profile `{profile}` (paper, precision)");
+        return Err(ExitCode::from(2));
+    };
+    Interpolator::new(Geometry::PAPER, &p).map_err(|e| {
+        eprintln!("error: profile {profile}: {e}");
+        ExitCode::FAILURE
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Tables { profile, output } => {
+            let model = match load_model(&profile) {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            let dir = Path::new(&output);
+            if let Err(e) = std::fs::create_dir_all(dir) {
+                eprintln!("error: cannot create {output}: {e}");
+                return ExitCode::FAILURE;
+            }
+            for t in model.tables.iter() {
+                let bytes: Vec<u8> = t.words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                let path = dir.join(format!("{}.bin", t.slot));
+                if let Err(e) = write_atomic_bytes(&path, &bytes) {
+                    eprintln!("error: cannot write {}: {e}", path.display());
+                    return ExitCode::FAILURE;
+                }
+                println!(
+                    "{}: table {} ({}), {} words",
+                    path.display(),
+                    t.slot,
+                    t.name,
+                    t.words.len()
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Words {
+            profile,
+            job,
+            root,
+            output,
+        } => {
+            let model = match load_model(&profile) {
+                Ok(m) => m,
+                Err(code) => return code,
+            };
+            let job = if job.ends_with(".toml") {
+                let text = match std::fs::read_to_string(&job) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        eprintln!("error: cannot read {job}: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                match robot::job::Job::from_toml(&text, &job) {
+                    Ok(j) => j,
+                    Err(e) => {
+                        eprintln!("{e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                match robot::job::default_suite()
+                    .into_iter()
+                    .find(|j| j.name == job)
+                {
+                    Some(j) => j,
+                    None => {
+                        eprintln!("error: no suite job `{job}`");
+                        return ExitCode::from(2);
+                    }
+                }
+            };
+            let result =
+                interp::harness::Microprogram::assemble(Path::new(&root), &model.profile.name)
+                    .and_then(|p| interp::harness::job_words(&job, &model, &p));
+            match result {
+                Ok(words) => {
+                    let mut text = format!(
+                        "# mailbox words of job {} for profile {}\n",
+                        job.name, model.profile.name
+                    );
+                    for w in words {
+                        text.push_str(&format!("0x{w:08X}\n"));
+                    }
+                    if let Err(e) = write_atomic(Path::new(&output), &text) {
+                        eprintln!("error: cannot write {output}: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
         Command::Suite {
             root,
             profile,
