@@ -57,12 +57,18 @@ impl Default for RomImage {
 impl RomImage {
     /// An empty image (nothing programmed) filled with the all-defaults word.
     pub fn new() -> RomImage {
-        RomImage { words: Vec::new(), fill: Microword::default_word() }
+        RomImage {
+            words: Vec::new(),
+            fill: Microword::default_word(),
+        }
     }
 
     /// Programs one word. Returns the word that was there before, if any.
     pub fn set(&mut self, address: usize, word: Microword) -> Option<Microword> {
-        assert!(address < MICROSTORE_WORDS, "address {address} past the microstore");
+        assert!(
+            address < MICROSTORE_WORDS,
+            "address {address} past the microstore"
+        );
         if self.words.len() <= address {
             self.words.resize(address + 1, None);
         }
@@ -91,7 +97,10 @@ impl RomImage {
 
     /// Programmed addresses, ascending, with their words.
     pub fn programmed(&self) -> impl Iterator<Item = (usize, Microword)> + '_ {
-        self.words.iter().enumerate().filter_map(|(a, w)| w.map(|w| (a, w)))
+        self.words
+            .iter()
+            .enumerate()
+            .filter_map(|(a, w)| w.map(|w| (a, w)))
     }
 
     /// The programmed address ranges, as half-open `[start, end)` pairs.
@@ -129,7 +138,8 @@ impl RomImage {
             let mut b = [0u8; WORD_BYTES];
             b.copy_from_slice(chunk);
             let word = Microword::from_le_bytes(b);
-            word.check().map_err(|problem| ImageError::BadWord { address, problem })?;
+            word.check()
+                .map_err(|problem| ImageError::BadWord { address, problem })?;
             image.set(address, word);
         }
         Ok(image)
@@ -210,6 +220,10 @@ impl SymbolMap {
             .filter(|s| s.kind == SymbolKind::Label && s.value >= 0 && s.value as usize <= address)
             .max_by_key(|s| s.value)?;
         let off = address - best.value as usize;
-        Some(if off == 0 { best.name.clone() } else { format!("{}+{off}", best.name) })
+        Some(if off == 0 {
+            best.name.clone()
+        } else {
+            format!("{}+{off}", best.name)
+        })
     }
 }

@@ -328,7 +328,11 @@ impl TableUnit {
     /// A bank with empty sockets and the given latency (at least 2: address and data register).
     pub fn new(latency: u32) -> TableUnit {
         let stages = latency.max(2) as usize - 1;
-        TableUnit { tables: vec![Vec::new(); TABLE_SLOTS], stages: vec![(0, 0); stages], data: 0 }
+        TableUnit {
+            tables: vec![Vec::new(); TABLE_SLOTS],
+            stages: vec![(0, 0); stages],
+            data: 0,
+        }
     }
 
     /// Clock edge. `issue` is this cycle's lookup (`tab` and the index), if any; without one the
@@ -342,7 +346,13 @@ impl TableUnit {
                 Some(t) if t.is_empty() => result = Err(TableFault::Empty { table }),
                 Some(t) => match t.get(index as usize) {
                     Some(&v) => self.data = v as u32,
-                    None => result = Err(TableFault::PastEnd { table, index, len: t.len() }),
+                    None => {
+                        result = Err(TableFault::PastEnd {
+                            table,
+                            index,
+                            len: t.len(),
+                        })
+                    }
                 },
                 None => result = Err(TableFault::Empty { table }),
             }
@@ -487,7 +497,10 @@ pub struct Mailbox {
 impl Mailbox {
     /// An empty FIFO of the given depth.
     pub fn new(depth: usize) -> Mailbox {
-        Mailbox { words: Default::default(), depth }
+        Mailbox {
+            words: Default::default(),
+            depth,
+        }
     }
     /// Host side: writes a word; false when full.
     pub fn push(&mut self, word: u32) -> bool {
@@ -532,7 +545,9 @@ pub struct Scratchpad {
 
 impl Default for Scratchpad {
     fn default() -> Self {
-        Scratchpad { words: [0; SCRATCH_WORDS] }
+        Scratchpad {
+            words: [0; SCRATCH_WORDS],
+        }
     }
 }
 

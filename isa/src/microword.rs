@@ -817,7 +817,11 @@ pub fn reference_markdown() -> String {
             Values::Unsigned => format!("0..{}", f.value_mask()),
             Values::Integer => format!("{}..{}", -(1i64 << (f.width - 1)), f.value_mask()),
         };
-        let low = if f.active_low { " (pin active low)" } else { "" };
+        let low = if f.active_low {
+            " (pin active low)"
+        } else {
+            ""
+        };
         s.push_str(&format!(
             "| {bits} | `{}` | {:?} | {} | {values} | {}{low} |\n",
             f.name,

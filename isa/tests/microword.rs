@@ -16,7 +16,9 @@ fn fields_cover_the_word_without_overlap() {
             owner[bit as usize] = Some(f.name);
         }
     }
-    let free: Vec<usize> = (0..WORD_BITS as usize).filter(|&b| owner[b].is_none()).collect();
+    let free: Vec<usize> = (0..WORD_BITS as usize)
+        .filter(|&b| owner[b].is_none())
+        .collect();
     assert!(free.is_empty(), "bits not in any field: {free:?}");
 }
 
@@ -25,7 +27,12 @@ fn table_rows_are_in_bit_order_and_ids_match_rows() {
     for (i, f) in FIELDS.iter().enumerate() {
         assert_eq!(f.id as usize, i, "{} is not in its row", f.name);
         if i > 0 {
-            assert_eq!(FIELDS[i - 1].msb() + 1, f.lsb, "{} does not follow its neighbour", f.name);
+            assert_eq!(
+                FIELDS[i - 1].msb() + 1,
+                f.lsb,
+                "{} does not follow its neighbour",
+                f.name
+            );
         }
     }
 }
@@ -33,12 +40,26 @@ fn table_rows_are_in_bit_order_and_ids_match_rows() {
 #[test]
 fn names_are_unique_and_every_value_and_default_fits() {
     for (i, f) in FIELDS.iter().enumerate() {
-        assert!(FIELDS[..i].iter().all(|g| !g.name.eq_ignore_ascii_case(f.name)), "{} twice", f.name);
+        assert!(
+            FIELDS[..i]
+                .iter()
+                .all(|g| !g.name.eq_ignore_ascii_case(f.name)),
+            "{} twice",
+            f.name
+        );
         assert!(f.accepts(f.default), "default of {} does not fit", f.name);
         if let Values::Names(names) = f.values {
-            assert!(names.len() as u64 <= f.value_mask() + 1, "{} has more names than codes", f.name);
+            assert!(
+                names.len() as u64 <= f.value_mask() + 1,
+                "{} has more names than codes",
+                f.name
+            );
             for (j, n) in names.iter().enumerate() {
-                assert!(names[..j].iter().all(|m| !m.eq_ignore_ascii_case(n)), "{}: {n} twice", f.name);
+                assert!(
+                    names[..j].iter().all(|m| !m.eq_ignore_ascii_case(n)),
+                    "{}: {n} twice",
+                    f.name
+                );
             }
         }
     }
@@ -59,17 +80,30 @@ fn every_value_of_every_field_round_trips() {
             assert_eq!(d.raw(f.id), code, "{}={code} decode", f.name);
             assert_eq!(d.encode(), w, "{}={code} re-encode", f.name);
             for g in FIELDS.iter().filter(|g| g.id != f.id) {
-                assert_eq!(w.get(g.id), g.default, "setting {} disturbed {}", f.name, g.name);
+                assert_eq!(
+                    w.get(g.id),
+                    g.default,
+                    "setting {} disturbed {}",
+                    f.name,
+                    g.name
+                );
             }
             // The disassembly names the value the way a source would.
             let text = d.to_string();
             if code != f.default {
-                assert!(text.contains(&format!("{}={}", f.name, f.format_value(code))), "{text}");
+                assert!(
+                    text.contains(&format!("{}={}", f.name, f.format_value(code))),
+                    "{text}"
+                );
             }
         }
         let past = f.value_mask() + 1;
         if f.width < 64 {
-            assert!(Microword::default_word().with(f.id, past).is_err(), "{} took {past}", f.name);
+            assert!(
+                Microword::default_word().with(f.id, past).is_err(),
+                "{} took {past}",
+                f.name
+            );
         }
     }
 }
