@@ -398,6 +398,24 @@ impl Field {
         }
     }
 
+    /// The bit range as the documents print it: `5` or `8..6`.
+    pub fn bits_text(&self) -> String {
+        if self.width == 1 {
+            format!("{}", self.lsb)
+        } else {
+            format!("{}..{}", self.msb(), self.lsb)
+        }
+    }
+
+    /// The value set as the documents print it: the names, or the numeric range.
+    pub fn values_text(&self) -> String {
+        match self.values {
+            Values::Names(names) => names.join(" "),
+            Values::Unsigned => format!("0..{}", self.value_mask()),
+            Values::Integer => format!("{}..{}", -(1i64 << (self.width - 1)), self.value_mask()),
+        }
+    }
+
     /// A short description of the legal values, for diagnostics.
     pub fn expected(&self) -> String {
         match self.values {
@@ -807,16 +825,8 @@ pub fn reference_markdown() -> String {
     s.push_str("| bits | field | group | default | values | meaning |\n");
     s.push_str("|---|---|---|---|---|---|\n");
     for f in FIELDS {
-        let bits = if f.width == 1 {
-            format!("{}", f.lsb)
-        } else {
-            format!("{}..{}", f.msb(), f.lsb)
-        };
-        let values = match f.values {
-            Values::Names(names) => names.join(" "),
-            Values::Unsigned => format!("0..{}", f.value_mask()),
-            Values::Integer => format!("{}..{}", -(1i64 << (f.width - 1)), f.value_mask()),
-        };
+        let bits = f.bits_text();
+        let values = f.values_text();
         let low = if f.active_low {
             " (pin active low)"
         } else {
