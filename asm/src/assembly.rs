@@ -58,7 +58,7 @@ pub struct Assembly {
 /// Builds the outputs of a run that had no errors.
 pub(crate) fn encode(
     program: Program,
-    mut symbols: Symbols,
+    symbols: Symbols,
     tables: Vec<(u8, Vec<u32>)>,
     sources: Sources,
     warnings: Diagnostics,
@@ -121,7 +121,6 @@ pub(crate) fn encode(
         .map(|(number, words)| TableImage { number, words })
         .collect();
     tables.sort_by_key(|t| t.number);
-    symbols.tables.clear();
     Assembly {
         image,
         tables,

@@ -190,7 +190,14 @@ impl ExprParser<'_> {
             *pos += 1;
             let (rhs, rd) = self.expr(toks, pos, bp, nesting + 1)?;
             depth = depth.max(rd) + 1;
-            let span = self.arena.span(lhs).to(self.arena.span(rhs));
+            let (ls, rs) = (self.arena.span(lhs), self.arena.span(rhs));
+            // Operands from different files (a macro argument and the body): the operator's
+            // place stands for the whole.
+            let span = if ls.file == rs.file {
+                ls.to(rs)
+            } else {
+                t.span
+            };
             if depth > MAX_DEPTH {
                 self.too_deep(span);
                 return None;

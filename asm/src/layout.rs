@@ -292,7 +292,7 @@ pub(crate) fn layout(program: &mut Program, options: &Options, diags: &mut Diagn
                         )
                         .note(format!(
                             "the microstore holds {limit} words, addresses 0 to 0x{:03X}",
-                            limit - 1
+                            limit.saturating_sub(1)
                         ));
                         past_end.diag = Some(program_ref.with_expansions(d, rec.ctx));
                     }
@@ -370,7 +370,10 @@ pub(crate) fn layout(program: &mut Program, options: &Options, diags: &mut Diagn
                         )
                         .primary(
                             program_ref.exprs.span(expr),
-                            format!("expected an address from 0 to 0x{:03X}", limit - 1),
+                            format!(
+                                "expected an address from 0 to 0x{:03X}",
+                                limit.saturating_sub(1)
+                            ),
                         ),
                     ),
                     Err(e) => {

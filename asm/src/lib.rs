@@ -8,14 +8,16 @@
 //! [`assemble`] reads as the pipeline. Each pass pushes into one [`Diagnostics`] collector and
 //! keeps going, so one run reports every error:
 //!
-//! 1. **lex** ([`lexer`]) and **parse** (statement structure, [`expr`] for expressions), run
-//!    line by line inside
-//! 2. **expand** (`.include` files read in place, macros substituted, items encoded into words
-//!    where no symbol is needed), which yields a compact program;
-//! 3. **layout**: addresses for words and labels, `.org`, overlap and microstore checks, the
+//! 1. **lex** (module `lexer`): bytes to tokens, one logical line at a time;
+//! 2. **parse**: statement structure, and expressions (module `expr`);
+//! 3. **expand**: `.include` files read in place, macros substituted, items encoded into
+//!    words where no symbol is needed. Passes 1 to 3 run line by line, so no token list of
+//!    the whole program is ever held; a fast path reads plain `field=VALUE` lines straight
+//!    from their bytes. The result is a compact program;
+//! 4. **layout**: addresses for words and labels, `.org`, overlap and microstore checks, the
 //!    symbol table;
-//! 4. **resolve**: constants, and the fields whose values use symbols;
-//! 5. **encode**: the [`RomImage`](isa::image::RomImage), the table images and the symbol map.
+//! 5. **resolve**: constants, and the fields whose values use symbols;
+//! 6. **encode**: the [`RomImage`](isa::image::RomImage), the table images and the symbol map.
 //!
 //! The writers in [`output`] turn the image into files (pure functions returning bytes or
 //! text); [`disasm`] turns an image back into source. The library does no file I/O: sources
@@ -47,7 +49,7 @@ pub struct Options {
     /// The default is the machine's [`isa::microword::MICROSTORE_WORDS`]. Raising it is only
     /// for measuring the assembler on programs larger than this machine's microstore; words at
     /// or past [`isa::microword::MICROSTORE_WORDS`] are then left out of [`Assembly::image`]
-    /// (but kept in [`Assembly::words`]).
+    /// and [`Assembly::words`].
     pub microstore_words: usize,
     /// How deep macro uses may nest.
     pub max_macro_depth: usize,

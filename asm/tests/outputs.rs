@@ -50,6 +50,7 @@ fn prom_options() -> prom::PromOptions {
         depth: 64,
         invert_active_low: true,
         fill: prom::PromFill::Raw(0xFF),
+        name_stem: "program".into(),
         ..prom::PromOptions::default()
     }
 }
@@ -73,7 +74,7 @@ fn every_format_matches_its_golden_file() {
     golden("program.table03.bin", &output::table_binary(&asm.tables[0]));
     let set = prom::split(&asm.image, &prom_options()).unwrap();
     for f in &set.files {
-        golden(&format!("proms/program.{}", f.name), &f.contents);
+        golden(&format!("proms/{}", f.name), &f.contents);
     }
     golden("proms/program.proms.txt", set.manifest.as_bytes());
     let nibbles = prom::PromOptions {

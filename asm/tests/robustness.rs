@@ -234,3 +234,16 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
     macros.push_str(".macro m100\n nop\n.endm\n m0\n");
     survive(macros.as_bytes(), b"");
 }
+
+#[test]
+fn odd_options_are_errors_not_panics() {
+    let files = MemorySources::new().with("m.uasm", "nop\n.org 1\nnop\n");
+    for words in [0, 1, 2] {
+        let options = Options {
+            microstore_words: words,
+            max_macro_depth: 0,
+        };
+        let r = assemble(&files, Path::new("m.uasm"), &options);
+        assert_eq!(r.is_ok(), words == 2, "{words} words");
+    }
+}

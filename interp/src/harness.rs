@@ -155,11 +155,11 @@ pub fn job_words(
         w.push(f.clocks_left);
         w.extend(line.ivp.map(|v| u32::from(v) << 16));
         // W = s * X: the reference coordinate times the segment's step sign (DDA units).
-        for k in 0..3 {
-            w.push((i32::from(line.sign[k]) * at[k]) as u32);
+        for (sign, x) in line.sign.iter().zip(at) {
+            w.push((i32::from(*sign) * x) as u32);
         }
-        for k in 0..3 {
-            w.push((i32::from(line.sign[k]) * load.fine_step[k]) as u32);
+        for (sign, step) in line.sign.iter().zip(load.fine_step) {
+            w.push((i32::from(*sign) * step) as u32);
         }
         at = segment.end();
     }

@@ -101,7 +101,7 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
     );
     // The static bound counts the wait word's last cycle, the meter does not.
     assert!(
-        bound >= worst + 1,
+        bound > worst,
         "static bound {bound} below the measured {worst} + 1"
     );
     assert!(

@@ -71,7 +71,7 @@ enum Format {
     Readmemb,
     /// One image per PROM (OUT is a name stem) and a manifest OUT.proms.txt.
     Proms,
-    /// Every format above, each to OUT.<ext> (OUT is a name stem).
+    /// Every format above, each to OUT.EXT (OUT is a name stem).
     All,
 }
 
@@ -217,6 +217,7 @@ fn assemble(args: &AssembleArgs, color: bool) -> ExitCode {
             PromFileFormat::Bin => prom::PromFileFormat::Binary,
             PromFileFormat::Hex => prom::PromFileFormat::IntelHex,
         },
+        name_stem: String::new(),
     };
     if matches!(args.format, Format::Proms | Format::All) {
         if let Err(e) = prom::split(&isa::image::RomImage::new(), &prom_options) {
@@ -272,9 +273,17 @@ fn plan_outputs(
     let image = &asm.image;
     let mut out: Vec<(PathBuf, Vec<u8>)> = Vec::new();
     let proms = |stem: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>| -> Result<(), String> {
-        let set = prom::split(image, prom_options).map_err(|e| e.to_string())?;
+        let name_stem = stem
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let options = prom::PromOptions {
+            name_stem,
+            ..prom_options.clone()
+        };
+        let set = prom::split(image, &options).map_err(|e| e.to_string())?;
         for f in set.files {
-            out.push((with_suffix(stem, &f.name), f.contents));
+            out.push((stem.with_file_name(&f.name), f.contents));
         }
         out.push((with_suffix(stem, "proms.txt"), set.manifest.into_bytes()));
         Ok(())

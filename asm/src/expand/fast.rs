@@ -53,7 +53,7 @@ struct Building {
 /// Scans an identifier from `i`, packing it lowercased as [`crate::names::pack_folded`]
 /// does; returns the end and the packed name (`None` past 8 bytes). Eight bytes are
 /// classified at once where the text has them.
-#[inline]
+#[inline(always)]
 fn scan_packed(b: &[u8], i: usize) -> (usize, Option<u64>) {
     let Some(eight) = b.get(i..i + 8) else {
         let e = scan_ident(b, i);
@@ -76,13 +76,13 @@ const HIGHS: u64 = 0x8080_8080_8080_8080;
 
 /// Per byte (of a word whose bytes are below 0x80), the high bit set where the byte is at
 /// least `c`.
-#[inline]
+#[inline(always)]
 fn at_least(low7: u64, c: u8) -> u64 {
     (low7 + (0x80 - u64::from(c)) * ONES) & HIGHS
 }
 
 /// The high bit of each byte of `v` that is not an identifier byte `[A-Za-z0-9_]`.
-#[inline]
+#[inline(always)]
 fn not_ident_bytes(v: u64) -> u64 {
     let low7 = v & (0x7f * ONES);
     let folded = low7 | (0x20 * ONES);
@@ -93,7 +93,7 @@ fn not_ident_bytes(v: u64) -> u64 {
 }
 
 /// ASCII-lowercases the eight bytes of `v` at once.
-#[inline]
+#[inline(always)]
 fn lowercase_ascii(v: u64) -> u64 {
     let low7 = v & (0x7f * ONES);
     let upper = at_least(low7, b'A') & !at_least(low7, b'Z' + 1) & !v;
@@ -357,7 +357,7 @@ impl Expander<'_> {
     }
 
     /// The row of a field name, packed when short.
-    #[inline]
+    #[inline(always)]
     fn field_row(&self, packed: Option<u64>, name: &[u8]) -> Option<usize> {
         match packed {
             Some(p) => self.fields.field_packed(p),

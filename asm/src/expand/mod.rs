@@ -1,4 +1,4 @@
-//! Passes 2 and 3, parse and expand: statements from each line's tokens, `.include` files read
+//! Passes 2 and 3, parse and expand (module `fast` holds the fast path for plain lines): statements from each line's tokens, `.include` files read
 //! in place, macros substituted, and every microinstruction's items turned into a word.
 //!
 //! Lexing, parsing and expansion run line by line so that no token list of the whole program

@@ -19,7 +19,7 @@ pub mod readmem;
 
 use crate::TableImage;
 use isa::image::{RomImage, SymbolMap};
-use isa::microword::{FIELDS, Values};
+use isa::microword::FIELDS;
 
 /// The raw binary image (the format `isa::image` defines and the emulator loads).
 pub fn binary(image: &RomImage) -> Vec<u8> {
@@ -45,16 +45,8 @@ pub fn field_table() -> String {
     let rows: Vec<[String; 5]> = FIELDS
         .iter()
         .map(|f| {
-            let bits = if f.width == 1 {
-                format!("{}", f.lsb)
-            } else {
-                format!("{}..{}", f.msb(), f.lsb)
-            };
-            let values = match f.values {
-                Values::Names(names) => names.join(" "),
-                Values::Unsigned => format!("0..{}", f.value_mask()),
-                Values::Integer => format!("{}..{}", -(1i64 << (f.width - 1)), f.value_mask()),
-            };
+            let bits = f.bits_text();
+            let values = f.values_text();
             let low = if f.active_low {
                 " (pin active low)"
             } else {

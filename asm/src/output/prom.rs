@@ -79,6 +79,8 @@ pub struct PromOptions {
     pub depth: usize,
     /// File format.
     pub format: PromFileFormat,
+    /// Prefix of the file names (`prog` gives `prog.bank0.chip00.bin`); empty for none.
+    pub name_stem: String,
 }
 
 impl Default for PromOptions {
@@ -90,6 +92,7 @@ impl Default for PromOptions {
             fill: PromFill::Word,
             depth: MICROSTORE_WORDS,
             format: PromFileFormat::Binary,
+            name_stem: String::new(),
         }
     }
 }
@@ -111,7 +114,7 @@ pub enum PromError {
 /// One PROM image.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PromFile {
-    /// File name suffix, e.g. `bank0.chip03.bin`.
+    /// File name, e.g. `prog.bank0.chip03.bin` (`bank0.chip03.bin` without a stem).
     pub name: String,
     /// Bank number (address range `bank * depth ..`).
     pub bank: usize,
@@ -211,8 +214,13 @@ pub fn split(image: &RomImage, options: &PromOptions) -> Result<PromSet, PromErr
                 PromFileFormat::Binary => data,
                 PromFileFormat::IntelHex => ihex::byte_array(&data).into_bytes(),
             };
+            let stem = if options.name_stem.is_empty() {
+                String::new()
+            } else {
+                format!("{}.", options.name_stem)
+            };
             files.push(PromFile {
-                name: format!("bank{bank}.chip{chip:02}.{ext}"),
+                name: format!("{stem}bank{bank}.chip{chip:02}.{ext}"),
                 bank,
                 chip,
                 bits,
@@ -285,6 +293,7 @@ fn manifest(
         m,
         "data bits: Dn=field[bit], `/` marks an inverted bit; `-` a bit of no field"
     );
+    let name_width = files.iter().map(|f| f.name.len()).max().unwrap_or(0);
     for bank in 0..banks {
         let _ = writeln!(m);
         let _ = writeln!(
@@ -297,7 +306,7 @@ fn manifest(
             let hi = f.bits.last().copied().unwrap_or(0);
             let lo = f.bits.first().copied().unwrap_or(0);
             let mut line = format!(
-                "  chip {:02}  {:<20} word bits {hi:>2}..{lo:<2} ",
+                "  chip {:02}  {:<name_width$}  word bits {hi:>2}..{lo:<2} ",
                 f.chip, f.name
             );
             for (i, &b) in f.bits.iter().enumerate().rev() {
