@@ -731,6 +731,7 @@ impl Microword {
     }
 
     /// The word with one field set; the code must be legal for the field.
+    #[inline]
     pub fn with(mut self, id: FieldId, raw: u64) -> Result<Microword, FieldError> {
         let f = &FIELDS[id as usize];
         if !f.accepts(raw) {
