@@ -11,7 +11,7 @@
 use emu::{Machine, Options, Program, Recorder, RunLimits, StopReason};
 use isa::image::{RomImage, SymbolMap};
 use isa::machine::MachineConfig;
-use robot::dda::{Interpolator as Dda, JobDda};
+use robot::dda::{ArcRegisters, Interpolator as Dda, JobDda};
 use robot::job::Job;
 use robot::track::{Interpolator, MachineLoad, Run};
 use std::path::Path;
@@ -140,32 +140,90 @@ pub fn job_words(
     w.push(load.az2 as u32);
     w.push(profile.cycles_per_iteration());
     let seg_line = program.label("seg_line")?;
+    let seg_arc = program.label("seg_arc")?;
     let mut at = start;
     for (index, segment) in dda.segments().iter().enumerate() {
-        let Dda::Line(line) = segment.interpolator() else {
-            return Err(HarnessError::Arc {
-                job: job.name.clone(),
-                segment: index,
-            });
-        };
         let f = segment.feed_registers();
-        w.push(seg_line);
-        w.push(f.frn_max);
-        w.push(f.dfrn);
-        w.push(f.clocks_left);
-        w.extend(line.ivp.map(|v| u32::from(v) << 16));
-        // W = s * X: the reference coordinate times the segment's step sign (DDA units).
-        for (sign, x) in line.sign.iter().zip(at) {
-            w.push((i32::from(*sign) * x) as u32);
-        }
-        for (sign, step) in line.sign.iter().zip(load.fine_step) {
-            w.push((i32::from(*sign) * step) as u32);
-        }
+        // Per world axis: the step sign the segment starts with (folded into W and FS).
+        let sign: [i8; 3] = match segment.interpolator() {
+            Dda::Line(line) => {
+                w.push(seg_line);
+                w.push(f.frn_max);
+                w.push(f.dfrn);
+                w.push(f.clocks_left);
+                w.extend(line.ivp.map(|v| u32::from(v) << 16));
+                line.sign
+            }
+            Dda::Arc(arc) => {
+                w.push(seg_arc);
+                w.push(f.frn_max);
+                w.push(f.dfrn);
+                w.push(f.clocks_left);
+                w.extend(arc_words(arc).map_err(|message| HarnessError::Dda {
+                    job: job.name.clone(),
+                    segment: index,
+                    message,
+                })?);
+                let mut sign = [0i8; 3];
+                sign[arc.axes[0]] = arc.su;
+                sign[arc.axes[1]] = arc.sv;
+                sign
+            }
+        };
+        // W = s * X: the reference coordinate times the axis's step sign (DDA units).
+        w.extend((0..3).map(|k| (i32::from(sign[k]) * at[k]) as u32));
+        w.extend((0..3).map(|k| (i32::from(sign[k]) * load.fine_step[k]) as u32));
         at = segment.end();
     }
     w.push(program.label("job_end")?);
     w.push(profile.settle_iterations);
     Ok(w)
+}
+
+/// The `seg_arc` words after the feed words, up to (not including) W and FS: PLANE, REMU, REMV,
+/// IU, IV, DU, DV, EU, EV, CROSS, FIN, PAR (`microcode/README.md`). The step directions are
+/// folded into the signs of DU/DV (what a step adds to the partner's integrand), EU/EV and W, FS.
+fn arc_words(arc: &ArcRegisters) -> Result<[u32; 12], String> {
+    let k = arc.shift + 16;
+    let integrand = |c: i32| -> Result<u32, String> {
+        let m = c.unsigned_abs() << arc.shift;
+        if m > 0xFFFF {
+            return Err(format!(
+                "arc coordinate {c} too large for the 16-bit integrand (shift {})",
+                arc.shift
+            ));
+        }
+        Ok(m << 16)
+    };
+    let one = 1u32 << k;
+    // +ONE while a step grows |c| (or c = 0), -ONE while it shrinks it.
+    let grow = |c: i32, s: i8| {
+        if c == 0 || s == 0 || c.signum() as i8 == s {
+            one
+        } else {
+            one.wrapping_neg()
+        }
+    };
+    let plane: i32 = match arc.axes[0] {
+        0 => -1, // XY
+        1 => 0,  // YZ
+        _ => 1,  // ZX
+    };
+    let left = |s: i8, c: i32, end: i32| (i64::from(s) * (i64::from(end) - i64::from(c))) as u32;
+    Ok([
+        plane as u32,
+        u32::from(arc.rem_u) << 16,
+        u32::from(arc.rem_v) << 16,
+        integrand(arc.v)?,
+        integrand(arc.u)?,
+        grow(arc.u, arc.su),
+        grow(arc.v, arc.sv),
+        left(arc.su, arc.u, arc.u_end),
+        left(arc.sv, arc.v, arc.v_end),
+        arc.crossings_left,
+        u32::from(arc.final_quadrant),
+        if arc.odd { u32::MAX } else { 1 },
+    ])
 }
 
 /// What a job did on the machine.
@@ -322,6 +380,21 @@ pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, St
     }
     let q = q
         .exclude_edge(s, "iter", "iter")
+        .map_err(|e| e.to_string())?;
+    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
+}
+
+/// The static worst case of one iteration of a line segment: as [`static_iteration_bound`] with
+/// the arc DDA (`arc_clock`) excluded.
+pub fn static_line_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let s = &program.symbols;
+    let mut q = bound::Query::between(s, "iter", "iter").map_err(|e| e.to_string())?;
+    for end in ["siter", "next_seg", "fault_limit"] {
+        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
+    }
+    let q = q
+        .exclude_edge(s, "iter", "iter")
+        .and_then(|q| q.exclude_word(s, "arc_clock"))
         .map_err(|e| e.to_string())?;
     bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
 }

@@ -2,7 +2,7 @@
 
 use crate::harness::{
     HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words,
-    static_iteration_bound, static_settle_bound,
+    static_iteration_bound, static_line_iteration_bound, static_settle_bound,
 };
 use robot::job::Job;
 use robot::measure::{LostCriteria, measure};
@@ -112,6 +112,8 @@ pub struct ProfileReport {
     pub period_cycles: u32,
     /// Static worst case of one iteration (DDA, ramp, tracking), cycles.
     pub static_iteration_cycles: u64,
+    /// Static worst case of one iteration of a line segment, cycles.
+    pub static_line_iteration_cycles: u64,
     /// Static worst case of one settle iteration (tracking only), cycles.
     pub static_settle_cycles: u64,
     /// The budget of one output-unit increment at 500 mm/s, cycles (iterations x period).
@@ -137,6 +139,7 @@ pub fn run_suite(
     };
     let static_iteration_cycles = bound(static_iteration_bound(&program))?;
     let static_settle_cycles = bound(static_settle_bound(&program))?;
+    let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let mut results = Vec::new();
     let mut skipped = Vec::new();
     for job in jobs {
@@ -156,6 +159,7 @@ pub fn run_suite(
         profile: p.name.clone(),
         period_cycles: p.cycles_per_iteration(),
         static_iteration_cycles,
+        static_line_iteration_cycles,
         static_settle_cycles,
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
@@ -191,13 +195,14 @@ pub fn summary(r: &ProfileReport) -> String {
     let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
     let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
     format!(
-        "profile {}: iteration {} cycles measured, {} static bound (settle {}), {} available; \
+        "profile {}: iteration {} cycles measured, {} static bound (lines {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
         r.profile,
         worst,
         r.static_iteration_cycles,
+        r.static_line_iteration_cycles,
         r.static_settle_cycles,
         r.period_cycles,
         r.iterations_per_increment,
