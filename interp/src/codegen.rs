@@ -169,9 +169,48 @@ fn body(
     out: &mut String,
 ) -> Result<usize, CodegenError> {
     let mut ops = Vec::new();
+    let (lost_z, lost_lateral) = profile.lost_limits();
+    let mut pending_branch: Option<String> = None;
     for d in program.decisions(match_x) {
         let band = profile.dead_band.lsb(d.band, profile);
+        let first = ops.len();
         decision_ops(d, band, &mut ops)?;
+        if let Some(branch) = pending_branch.take() {
+            ops[first].fields.push(' ');
+            ops[first].fields.push_str(&branch);
+        }
+        // Lost tracking: after the Z and the lateral decisions, |E| past its limit faults. E is
+        // still in ACC (the lever sum, when there is one, comes after and is not checked here:
+        // the check words go right after E's own words).
+        let limit = match d.joint {
+            1 => lost_z,
+            0 => lost_lateral,
+            _ => 0,
+        };
+        if limit != 0 {
+            let at = first + d.terms.len() + if band != 0 { 2 } else { 0 };
+            let imm = immediate(limit, d.joint)?;
+            let j = d.joint + 1;
+            let check = [
+                Op {
+                    fields: format!("{imm} src=DA alu=SUBR cin=ONE a=ACC dst=NOP sl=LOAD"),
+                    term: None,
+                    comment: format!("theta{j} lost? E - {limit}"),
+                },
+                Op {
+                    fields: format!(
+                        "{imm} src=DA alu=ADD a=ACC dst=NOP sl=LOAD seq=CJP cc=LE pol=FALSE ba=fault_lost"
+                    ),
+                    term: None,
+                    comment: format!("theta{j} lost? E + {limit}; fault when E > {limit}"),
+                },
+            ];
+            ops.splice(at..at, check);
+            pending_branch = Some("seq=CJP cc=LT ba=fault_lost".to_string());
+        }
+    }
+    if pending_branch.is_some() {
+        return Err(CodegenError::Unsupported { joint: 0 });
     }
     let words = ops.len() + TABLE_LATENCY;
     writeln!(out, "{label}:").unwrap();

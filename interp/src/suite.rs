@@ -60,7 +60,8 @@ pub fn run_one(
     let run = model.run(job, Form::Fixed)?;
     let mut meter = IterationMeter::new(program)?;
     let period = model.profile.cycles_per_iteration();
-    let max_cycles = (run.records.len() as u64 + 100) * u64::from(period) + 100_000;
+    // An iteration that overruns its period still runs (the tick waits): allow 4 periods each.
+    let max_cycles = (run.records.len() as u64 + 100) * 4 * u64::from(period) + 100_000;
     let machine = run_words(program, model, words, max_cycles, &mut meter)?;
     let mismatch = compare(&run, &machine).map(|m: Mismatch| {
         format!(

@@ -57,7 +57,7 @@ fn run(
     let model_run = m.run(&j, Form::Fixed).expect("model");
     let mut meter = IterationMeter::new(&program).expect("meter");
     let limit =
-        (model_run.records.len() as u64 + 100) * u64::from(p.cycles_per_iteration()) + 100_000;
+        (model_run.records.len() as u64 + 100) * 4 * u64::from(p.cycles_per_iteration()) + 100_000;
     let machine = run_words(&program, &m, words, limit, &mut meter).expect("machine");
     (model_run, machine, meter, program)
 }
@@ -230,4 +230,54 @@ fn first_increment_trace_and_suite_cycle_report() {
         meter.iterations.len(),
     );
     insta::assert_snapshot!("cycle_report_edge_x_100_paper", report);
+}
+
+#[test]
+fn lost_tracking_raises_the_fault_within_a_bounded_number_of_iterations() {
+    // The paper's microprogram and tables at half the iteration rate (period 200 cycles), on a
+    // 500 mm/s line passing 150 mm from the base axis: theta1 would need 500/150 = 3.3 rad/s,
+    // and 25,000 steps of 0.006 deg a second give 2.6 rad/s. (The job checks refuse this job;
+    // it is run anyway to see the machine lose tracking.)
+    let mut p = Profile::paper();
+    p.iteration_rate_hz = 25_000;
+    let m = model(&p);
+    let program = Microprogram::assemble(&root(), "paper").expect("assembles");
+    let mut j = job("edge-y-100");
+    j.name = "near-base-500".to_string();
+    j.start = nalgebra::Vector3::new(150.0, -100.0, 300.0);
+    j.segments[0].kind = robot::job::Segment::Line {
+        end: nalgebra::Vector3::new(150.0, 100.0, 300.0),
+    };
+    let model_run = m.run(&j, Form::Fixed).expect("model");
+    let fault_at = model_run
+        .records
+        .iter()
+        .position(|r| r.fault)
+        .expect("the model loses tracking and faults");
+    let words = job_words(&j, &m, &program).expect("words");
+    let limit = (model_run.records.len() as u64 + 100) * 4 * u64::from(p.cycles_per_iteration());
+    let machine = run_words(&program, &m, words, limit, &mut ()).expect("machine");
+    assert_eq!(machine.stop, emu::StopReason::Halted);
+    assert_eq!(machine.fault, 0x102, "the lost-tracking fault code");
+    assert_eq!(machine.outputs.last().map(|o| o.1), Some(0x102));
+    assert_eq!(
+        machine.strobes.len(),
+        fault_at,
+        "the machine stops stepping where the model faults"
+    );
+    assert_eq!(compare(&model_run, &machine), None);
+    // Bounded: the fault comes at most 2,000 iterations (0.2 s) after the measured path error
+    // first passes 1 mm, and the harness reports the job as faulted.
+    let report =
+        robot::measure::measure(&model_run, &j, &Geometry::PAPER, &Default::default()).report;
+    let lost = report.lost.expect("lost tracking is measured");
+    assert!(fault_at > 1000, "the arm tracks for a while first: fault at {fault_at}");
+    assert!(
+        fault_at as u64 <= lost.iteration + 2_000,
+        "fault at {fault_at}, tracking lost at {}",
+        lost.iteration
+    );
+    let result = interp::suite::run_one(&program, &m, &j).expect("suite run");
+    assert_eq!(result.fault, 0x102);
+    assert!(!result.completed);
 }

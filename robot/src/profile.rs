@@ -146,6 +146,14 @@ pub struct Profile {
     pub theta2_lever: Theta2Lever,
     /// Iterations run after the reference has stopped, to let the arm settle.
     pub settle_iterations: u32,
+    /// Tracking is lost, and the machine faults with motion held, when the Z error or the
+    /// lateral (X or Y) error of a decision exceeds this, mm (0: no check).
+    #[serde(default = "default_lost_error_mm")]
+    pub lost_error_mm: f64,
+}
+
+fn default_lost_error_mm() -> f64 {
+    2.0
 }
 
 /// Why a profile cannot be used.
@@ -195,6 +203,7 @@ impl Profile {
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Zam,
             settle_iterations: 2_000,
+            lost_error_mm: default_lost_error_mm(),
         }
     }
 
@@ -219,6 +228,7 @@ impl Profile {
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Constant,
             settle_iterations: 4_000,
+            lost_error_mm: default_lost_error_mm(),
         }
     }
 
@@ -356,6 +366,16 @@ impl Profile {
     /// The fine position word's LSB, mm.
     pub fn fine_unit_mm(&self) -> f64 {
         self.unit_mm / (1u64 << self.position_fraction_bits) as f64
+    }
+
+    /// The lost-tracking limits in the decisions' words: (Z error in fine units, lateral error in
+    /// its doubled fine word); `(0, 0)` when the check is off.
+    pub fn lost_limits(&self) -> (i32, i32) {
+        if self.lost_error_mm <= 0.0 {
+            return (0, 0);
+        }
+        let z = (self.lost_error_mm / self.fine_unit_mm()).round() as i32;
+        (z, 2 * z)
     }
 
     /// The R^2 scale: the LSB of CR^2, GR^2 and HCR, mm^2 (the DDA unit squared).

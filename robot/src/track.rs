@@ -474,7 +474,10 @@ impl Interpolator {
         );
         let rotation = job.orientation;
         let mut tracker: Box<dyn Tracker + '_> = match form {
-            Form::Fixed => Box::new(FixedTracker::new(&self.tables, &self.program, &load)),
+            Form::Fixed => Box::new(
+                FixedTracker::new(&self.tables, &self.program, &load)
+                    .with_lost_limits(self.profile.lost_limits()),
+            ),
             Form::Float => Box::new(FloatTracker::new(
                 self.geometry,
                 &self.profile,

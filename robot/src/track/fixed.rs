@@ -38,6 +38,8 @@ pub struct FixedTracker<'t> {
     bands: [i32; 6],
     fault: bool,
     iteration: u64,
+    /// Lost-tracking limits (Z, lateral), in the decisions' words; 0 for no check.
+    lost: (i32, i32),
 }
 
 impl<'t> FixedTracker<'t> {
@@ -60,7 +62,15 @@ impl<'t> FixedTracker<'t> {
             bands: load.bands,
             fault: false,
             iteration: 0,
+            lost: (0, 0),
         }
+    }
+
+    /// Checks for lost tracking with these limits (Z error, lateral error) in the decisions'
+    /// words ([`crate::profile::Profile::lost_limits`]); `(0, 0)` checks nothing.
+    pub fn with_lost_limits(mut self, limits: (i32, i32)) -> FixedTracker<'t> {
+        self.lost = limits;
+        self
     }
 
     /// The reference update for one DDA axis step (X = 0): two cycles for CR^2 (kept by adds,
@@ -163,7 +173,11 @@ impl Tracker for FixedTracker<'_> {
             levers[d.joint] = lever;
             steps[d.joint] = -lever * err;
         }
-        self.fault |= self.counters.limit();
+        // Lost tracking: the Z or the lateral error past its limit (checked by the microprogram
+        // right after each of those decisions; either way no step of this iteration is taken).
+        let (lz, llat) = self.lost;
+        let lost = lz != 0 && (e[1].unsigned_abs() > lz as u32 || e[0].unsigned_abs() > llat as u32);
+        self.fault |= self.counters.limit() || lost;
         if self.fault {
             steps = [0; 6];
         }
