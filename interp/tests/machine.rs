@@ -271,7 +271,10 @@ fn lost_tracking_raises_the_fault_within_a_bounded_number_of_iterations() {
     let report =
         robot::measure::measure(&model_run, &j, &Geometry::PAPER, &Default::default()).report;
     let lost = report.lost.expect("lost tracking is measured");
-    assert!(fault_at > 1000, "the arm tracks for a while first: fault at {fault_at}");
+    assert!(
+        fault_at > 1000,
+        "the arm tracks for a while first: fault at {fault_at}"
+    );
     assert!(
         fault_at as u64 <= lost.iteration + 2_000,
         "fault at {fault_at}, tracking lost at {}",

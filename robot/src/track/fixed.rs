@@ -176,7 +176,8 @@ impl Tracker for FixedTracker<'_> {
         // Lost tracking: the Z or the lateral error past its limit (checked by the microprogram
         // right after each of those decisions; either way no step of this iteration is taken).
         let (lz, llat) = self.lost;
-        let lost = lz != 0 && (e[1].unsigned_abs() > lz as u32 || e[0].unsigned_abs() > llat as u32);
+        let lost =
+            lz != 0 && (e[1].unsigned_abs() > lz as u32 || e[0].unsigned_abs() > llat as u32);
         self.fault |= self.counters.limit() || lost;
         if self.fault {
             steps = [0; 6];
