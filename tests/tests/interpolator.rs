@@ -1,4 +1,4 @@
-//! The microprogram on the emulated machine against the golden model: step for step, within
+//! End to end: the microprogram on the emulated machine against the golden model: step for step, within
 //! budget, bounded statically, faults, and the generated code kept fresh.
 
 use interp::harness::{
