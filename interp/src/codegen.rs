@@ -8,6 +8,10 @@
 //! the strobe rides on the last word. theta1 matches X or Y, so there are two bodies, `track_x`
 //! and `track_y`, chosen by the caller from the T1XY comparator.
 //!
+//! After the Z and the lateral decisions, two more words compare E with the profile's
+//! lost-tracking limit (`Profile::lost_limits`) and branch to `fault_lost` (the second branch
+//! rides on the next decision's first word).
+//!
 //! The output is committed under `microcode/generated/`; `interp codegen` rewrites it and a test
 //! fails when it is stale.
 
@@ -28,6 +32,9 @@ pub enum CodegenError {
         /// The joint (1-based).
         joint: usize,
     },
+    /// A lost-tracking check on the last decision: its second branch has no word to ride on.
+    #[error("the lost-tracking check needs a decision after the checked one")]
+    CheckAtEnd,
     /// A dead band that no immediate can hold.
     #[error("theta{joint}: dead band {band} fits neither a 16-bit immediate nor imm << 16")]
     Band {
@@ -210,7 +217,7 @@ fn body(
         }
     }
     if pending_branch.is_some() {
-        return Err(CodegenError::Unsupported { joint: 0 });
+        return Err(CodegenError::CheckAtEnd);
     }
     let words = ops.len() + TABLE_LATENCY;
     writeln!(out, "{label}:").unwrap();
