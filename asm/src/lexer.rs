@@ -5,10 +5,15 @@
 //! one. Comments (`;` or `//` to the end of the line) and blanks are skipped. A character that
 //! starts no token is reported and skipped, so the line still assembles as far as it can.
 //!
-//! The lexer is a hand-written byte loop: logos 0.16 took longer to tokenize the benchmark
-//! program (100,000 words, 22 MB) than the whole assembly may take. The token grammar is
-//! also declared with logos in this module's tests, which check the two against each other on
-//! random input.
+//! The token grammar is declared with logos (the private `Raw` enum, derived with
+//! `#[derive(Logos)]`); [`LineLexer`] drives a [`logos::Lexer`] over the whole file and cuts
+//! its tokens into lines. Besides the tokens below, the grammar has the newline, the
+//! continuation (`\`, blanks, an optional comment, the newline; a joined line is flagged,
+//! [`LineLexer::joined`]) and a lowest-priority catch-all for one character, so logos itself
+//! never fails: each character that starts no token is one such match, and a run of them is
+//! reported once. An unterminated string is a token of its own (`OpenStr`), reported and
+//! kept. (Measured with `cargo bench -p asm`: on the 100,000-word benchmark the logos lexer
+//! assembles about 0.62 M words/s, against 0.86 M for the hand-written byte loop it replaced.)
 //!
 //! | kind | pattern |
 //! |---|---|
@@ -21,6 +26,7 @@
 
 use crate::diag::{Diagnostic, Diagnostics, ErrorKind};
 use crate::source::{FileId, Span};
+use logos::Logos;
 
 /// What a token is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,34 +79,6 @@ pub(crate) enum Kind {
     Dollar,
 }
 
-/// Byte classes.
-pub(crate) const IDENT_START: u8 = 1;
-pub(crate) const IDENT_CONT: u8 = 2;
-pub(crate) const BLANK: u8 = 4;
-
-static CLASS: [u8; 256] = {
-    let mut t = [0u8; 256];
-    let mut c = 0;
-    while c < 256 {
-        let b = c as u8;
-        if b.is_ascii_alphabetic() || b == b'_' {
-            t[c] = IDENT_START | IDENT_CONT;
-        } else if b.is_ascii_digit() {
-            t[c] = IDENT_CONT;
-        } else if b == b' ' || b == b'\t' || b == b'\r' || b == 0x0c {
-            t[c] = BLANK;
-        }
-        c += 1;
-    }
-    t
-};
-
-/// The class bits of a byte.
-#[inline]
-pub(crate) fn class(b: u8) -> u8 {
-    CLASS[b as usize]
-}
-
 impl Kind {
     /// How the token is written, for "expected" messages.
     pub(crate) fn describe(self) -> &'static str {
@@ -138,174 +116,149 @@ pub(crate) struct Tok {
     pub(crate) span: Span,
 }
 
-/// Reads a file's tokens line by line.
+/// The token grammar, as logos reads it: [`Kind`]'s tokens, plus the line structure (newline,
+/// continuation) and a catch-all for a character that starts no token.
+#[derive(Logos, Clone, Copy, Debug, PartialEq, Eq)]
+#[logos(skip(r"[ \t\r\f]+|;[^\n]*|//[^\n]*", allow_greedy = true))]
+enum Raw {
+    #[token("\n")]
+    Newline,
+    /// `\`, blanks, an optional comment, then the newline: the next line joins this one.
+    #[regex(r"\\[ \t\r\f]*(;[^\n]*|//[^\n]*)?\n", allow_greedy = true)]
+    Join,
+    /// One character that starts no token (any longer match wins over it).
+    #[regex(".", priority = 0)]
+    Bad,
+    #[regex("[A-Za-z_][A-Za-z0-9_]*")]
+    Ident,
+    #[regex(r"\.[A-Za-z_][A-Za-z0-9_]*")]
+    DotIdent,
+    #[regex(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")]
+    QualIdent,
+    #[regex("[0-9][0-9A-Za-z_]*")]
+    Number,
+    #[regex(r#""([^"\\\n]|\\[^\n])*""#)]
+    Str,
+    #[regex(r#""([^"\\\n]|\\[^\n])*"#)]
+    OpenStr,
+    #[token("=")]
+    Eq,
+    #[token(",")]
+    Comma,
+    #[token(":")]
+    Colon,
+    #[token("(")]
+    LParen,
+    #[token(")")]
+    RParen,
+    #[token("+")]
+    Plus,
+    #[token("-")]
+    Minus,
+    #[token("*")]
+    Star,
+    #[token("/")]
+    Slash,
+    #[token("%")]
+    Percent,
+    #[token("<<")]
+    Shl,
+    #[token(">>")]
+    Shr,
+    #[token("&")]
+    Amp,
+    #[token("|")]
+    Pipe,
+    #[token("^")]
+    Caret,
+    #[token("~")]
+    Tilde,
+    #[token("$")]
+    Dollar,
+}
+
+/// Reads a file's tokens line by line, with a [`logos::Lexer`].
 pub(crate) struct LineLexer<'s> {
-    bytes: &'s [u8],
-    pos: usize,
+    lex: logos::Lexer<'s, Raw>,
     file: FileId,
     at_end: bool,
+    joined: bool,
 }
 
 impl<'s> LineLexer<'s> {
     pub(crate) fn new(text: &'s str, file: FileId) -> LineLexer<'s> {
         LineLexer {
-            bytes: text.as_bytes(),
-            pos: 0,
+            lex: Raw::lexer(text),
             file,
             at_end: false,
+            joined: false,
         }
     }
 
-    /// The byte offset where the next line starts.
-    pub(crate) fn position(&self) -> usize {
-        self.pos
-    }
-
-    /// Continues at byte `pos`, the start of a line (after a line read some other way).
-    pub(crate) fn skip_to(&mut self, pos: usize) {
-        self.pos = pos;
+    /// Whether the line last read was joined from several with `\`.
+    pub(crate) fn joined(&self) -> bool {
+        self.joined
     }
 
     /// Replaces `out` with the tokens of the next logical line (without its newline).
     /// Returns `false` when the text is used up and no line is left.
     pub(crate) fn next_line(&mut self, out: &mut Vec<Tok>, diags: &mut Diagnostics) -> bool {
-        self.lex(out, diags, false)
-    }
-
-    /// Like [`LineLexer::next_line`], but stops before the first `=`: enough for one
-    /// expression (which holds no `=`) of an item.
-    pub(crate) fn tokens_before_eq(&mut self, out: &mut Vec<Tok>, diags: &mut Diagnostics) {
-        self.lex(out, diags, true);
-    }
-
-    fn lex(&mut self, out: &mut Vec<Tok>, diags: &mut Diagnostics, stop_at_eq: bool) -> bool {
         out.clear();
+        self.joined = false;
         if self.at_end {
             return false;
         }
-        let b = self.bytes;
-        let n = b.len();
-        let mut i = self.pos;
         let mut bad: Option<Span> = None;
         loop {
-            while i < n && class(b[i]) & BLANK != 0 {
-                i += 1;
-            }
-            if i >= n {
+            let Some(raw) = self.lex.next() else {
                 self.at_end = true;
                 break;
-            }
-            let start = i;
-            let c = b[i];
-            i += 1;
-            let kind = match c {
-                b'\n' => break,
-                _ if class(c) & IDENT_START != 0 => {
-                    while i < n && class(b[i]) & IDENT_CONT != 0 {
-                        i += 1;
-                    }
-                    if i + 1 < n && b[i] == b'.' && class(b[i + 1]) & IDENT_START != 0 {
-                        i += 2;
-                        while i < n && class(b[i]) & IDENT_CONT != 0 {
-                            i += 1;
-                        }
-                        Kind::QualIdent
-                    } else {
-                        Kind::Ident
-                    }
-                }
-                b'0'..=b'9' => {
-                    while i < n && class(b[i]) & IDENT_CONT != 0 {
-                        i += 1;
-                    }
-                    Kind::Number
-                }
-                b'=' if stop_at_eq => break,
-                b'=' => Kind::Eq,
-                b'.' if i < n && class(b[i]) & IDENT_START != 0 => {
-                    while i < n && class(b[i]) & IDENT_CONT != 0 {
-                        i += 1;
-                    }
-                    Kind::DotIdent
-                }
-                b';' => {
-                    i = skip_to_newline(b, i);
+            };
+            let r = self.lex.span();
+            let span = Span {
+                file: self.file,
+                start: r.start as u32,
+                end: r.end as u32,
+            };
+            let kind = match raw {
+                Ok(Raw::Newline) => break,
+                Ok(Raw::Join) => {
+                    self.joined = true;
                     continue;
                 }
-                b'/' if i < n && b[i] == b'/' => {
-                    i = skip_to_newline(b, i);
+                // `Bad` matches any character, so logos reports no error; were it to, the
+                // text it skipped would be reported the same way.
+                Ok(Raw::Bad) | Err(()) => {
+                    bad_char(span, &mut bad, diags);
                     continue;
                 }
-                b'\\' => {
-                    // A continuation: blanks, an optional comment, then the newline.
-                    let mut j = i;
-                    while j < n && class(b[j]) & BLANK != 0 {
-                        j += 1;
-                    }
-                    if j < n && (b[j] == b';' || (b[j] == b'/' && j + 1 < n && b[j + 1] == b'/')) {
-                        j = skip_to_newline(b, j);
-                    }
-                    if j < n && b[j] == b'\n' {
-                        i = j + 1;
-                        continue;
-                    }
-                    i = start;
-                    self.bad_char(&mut i, &mut bad, diags);
-                    continue;
-                }
-                b'"' => {
-                    let mut closed = false;
-                    while i < n && b[i] != b'\n' {
-                        match b[i] {
-                            b'"' => {
-                                i += 1;
-                                closed = true;
-                                break;
-                            }
-                            // A backslash escapes the next character, but not the newline.
-                            b'\\' if i + 1 < n && b[i + 1] != b'\n' => i += 2,
-                            b'\\' => break,
-                            _ => i += 1,
-                        }
-                    }
-                    if closed { Kind::Str } else { Kind::OpenStr }
-                }
-                b',' => Kind::Comma,
-                b':' => Kind::Colon,
-                b'(' => Kind::LParen,
-                b')' => Kind::RParen,
-                b'+' => Kind::Plus,
-                b'-' => Kind::Minus,
-                b'*' => Kind::Star,
-                b'/' => Kind::Slash,
-                b'%' => Kind::Percent,
-                b'<' if i < n && b[i] == b'<' => {
-                    i += 1;
-                    Kind::Shl
-                }
-                b'>' if i < n && b[i] == b'>' => {
-                    i += 1;
-                    Kind::Shr
-                }
-                b'&' => Kind::Amp,
-                b'|' => Kind::Pipe,
-                b'^' => Kind::Caret,
-                b'~' => Kind::Tilde,
-                b'$' => Kind::Dollar,
-                _ => {
-                    i = start;
-                    self.bad_char(&mut i, &mut bad, diags);
-                    continue;
-                }
+                Ok(Raw::Ident) => Kind::Ident,
+                Ok(Raw::DotIdent) => Kind::DotIdent,
+                Ok(Raw::QualIdent) => Kind::QualIdent,
+                Ok(Raw::Number) => Kind::Number,
+                Ok(Raw::Str) => Kind::Str,
+                Ok(Raw::OpenStr) => Kind::OpenStr,
+                Ok(Raw::Eq) => Kind::Eq,
+                Ok(Raw::Comma) => Kind::Comma,
+                Ok(Raw::Colon) => Kind::Colon,
+                Ok(Raw::LParen) => Kind::LParen,
+                Ok(Raw::RParen) => Kind::RParen,
+                Ok(Raw::Plus) => Kind::Plus,
+                Ok(Raw::Minus) => Kind::Minus,
+                Ok(Raw::Star) => Kind::Star,
+                Ok(Raw::Slash) => Kind::Slash,
+                Ok(Raw::Percent) => Kind::Percent,
+                Ok(Raw::Shl) => Kind::Shl,
+                Ok(Raw::Shr) => Kind::Shr,
+                Ok(Raw::Amp) => Kind::Amp,
+                Ok(Raw::Pipe) => Kind::Pipe,
+                Ok(Raw::Caret) => Kind::Caret,
+                Ok(Raw::Tilde) => Kind::Tilde,
+                Ok(Raw::Dollar) => Kind::Dollar,
             };
             if bad.is_some() {
                 flush_bad(&mut bad, diags);
             }
-            let span = Span {
-                file: self.file,
-                start: start as u32,
-                end: i as u32,
-            };
             if kind == Kind::OpenStr {
                 diags.push(
                     Diagnostic::error(ErrorKind::Syntax, "unterminated string")
@@ -314,45 +267,24 @@ impl<'s> LineLexer<'s> {
             }
             out.push(Tok { kind, span });
         }
-        self.pos = i;
         flush_bad(&mut bad, diags);
         !(self.at_end && out.is_empty())
     }
-
-    /// Skips one character that starts no token (all its UTF-8 bytes), joining it to the
-    /// pending run of bad characters.
-    #[cold]
-    fn bad_char(&self, i: &mut usize, bad: &mut Option<Span>, diags: &mut Diagnostics) {
-        let b = self.bytes;
-        let start = *i;
-        *i += 1;
-        while *i < b.len() && (b[*i] & 0xC0) == 0x80 {
-            *i += 1;
-        }
-        let s = Span {
-            file: self.file,
-            start: start as u32,
-            end: *i as u32,
-        };
-        *bad = Some(match *bad {
-            Some(prev) if prev.end == s.start => prev.to(s),
-            Some(prev) => {
-                let mut one = Some(prev);
-                flush_bad(&mut one, diags);
-                s
-            }
-            None => s,
-        });
-    }
 }
 
-/// The index of the newline at or after `i` (or the end).
-#[inline]
-pub(crate) fn skip_to_newline(b: &[u8], i: usize) -> usize {
-    b[i..]
-        .iter()
-        .position(|&c| c == b'\n')
-        .map_or(b.len(), |p| i + p)
+/// Joins the bad character at `s` to the pending run of bad characters (first reporting the
+/// pending run if `s` does not continue it).
+#[cold]
+fn bad_char(s: Span, bad: &mut Option<Span>, diags: &mut Diagnostics) {
+    *bad = Some(match *bad {
+        Some(prev) if prev.end == s.start => prev.to(s),
+        Some(prev) => {
+            let mut one = Some(prev);
+            flush_bad(&mut one, diags);
+            s
+        }
+        None => s,
+    });
 }
 
 #[cold]
@@ -372,7 +304,6 @@ fn flush_bad(bad: &mut Option<Span>, diags: &mut Diagnostics) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use logos::Logos;
     use proptest::prelude::*;
 
     fn kinds(src: &str) -> Vec<Vec<Kind>> {
@@ -418,128 +349,108 @@ mod tests {
         );
     }
 
-    /// The token grammar, declared with logos: the oracle the hand-written lexer is checked
-    /// against.
-    #[derive(Logos, Clone, Copy, Debug, PartialEq, Eq)]
-    #[logos(skip(
-        r"[ \t\r\f]+|;[^\n]*|//[^\n]*|\\[ \t\r\f]*(;[^\n]*|//[^\n]*)?\n",
-        allow_greedy = true
-    ))]
-    enum Oracle {
-        #[token("\n")]
-        Newline,
-        #[regex("[A-Za-z_][A-Za-z0-9_]*")]
-        Ident,
-        #[regex(r"\.[A-Za-z_][A-Za-z0-9_]*")]
-        DotIdent,
-        #[regex(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")]
-        QualIdent,
-        #[regex("[0-9][0-9A-Za-z_]*")]
-        Number,
-        #[regex(r#""([^"\\\n]|\\[^\n])*""#)]
-        Str,
-        #[regex(r#""([^"\\\n]|\\[^\n])*"#)]
-        OpenStr,
-        #[token("=")]
-        Eq,
-        #[token(",")]
-        Comma,
-        #[token(":")]
-        Colon,
-        #[token("(")]
-        LParen,
-        #[token(")")]
-        RParen,
-        #[token("+")]
-        Plus,
-        #[token("-")]
-        Minus,
-        #[token("*")]
-        Star,
-        #[token("/")]
-        Slash,
-        #[token("%")]
-        Percent,
-        #[token("<<")]
-        Shl,
-        #[token(">>")]
-        Shr,
-        #[token("&")]
-        Amp,
-        #[token("|")]
-        Pipe,
-        #[token("^")]
-        Caret,
-        #[token("~")]
-        Tilde,
-        #[token("$")]
-        Dollar,
-    }
+    /// The tokens (kind, start, end), and the byte ranges reported as bad characters.
+    type Lexed = (Vec<(Kind, u32, u32)>, Vec<(usize, usize)>);
 
-    type Tokens = Vec<(String, usize, usize)>;
-
-    /// The tokens (without newlines), and whether some character started no token.
-    fn oracle(src: &str) -> (Tokens, bool) {
-        let mut lx = Oracle::lexer(src);
-        let mut out = Vec::new();
-        let mut bad = false;
-        while let Some(t) = lx.next() {
-            match t {
-                Ok(Oracle::Newline) => {}
-                Err(()) => bad = true,
-                Ok(k) => out.push((format!("{k:?}"), lx.span().start, lx.span().end)),
-            }
-        }
-        (out, bad)
-    }
-
-    fn hand(src: &str) -> (Tokens, bool) {
+    fn spans(src: &str) -> Lexed {
         let mut lx = LineLexer::new(src, FileId(0));
         let mut d = Diagnostics::new();
         let mut buf = Vec::new();
         let mut out = Vec::new();
         while lx.next_line(&mut buf, &mut d) {
-            out.extend(buf.iter().map(|t| {
-                (
-                    format!("{:?}", t.kind),
-                    t.span.start as usize,
-                    t.span.end as usize,
-                )
-            }));
+            out.extend(buf.iter().map(|t| (t.kind, t.span.start, t.span.end)));
         }
-        (out, d.iter().any(|d| d.kind == ErrorKind::BadCharacter))
+        let bad = d
+            .iter()
+            .filter(|d| d.kind == ErrorKind::BadCharacter)
+            .map(|d| {
+                let r = d.primary_span().unwrap().range();
+                (r.start, r.end)
+            })
+            .collect();
+        (out, bad)
     }
 
-    /// Both see a bad character, or neither does and the tokens agree. (After a bad character
-    /// the two recover differently: logos may swallow more than the one character.)
-    fn agree(src: &str) -> Result<(), String> {
-        let (h, hbad) = hand(src);
-        let (o, obad) = oracle(src);
-        if hbad != obad {
-            return Err(format!("bad character: hand {hbad}, logos {obad}"));
-        }
-        if !hbad && h != o {
-            return Err(format!("hand {h:?}\nlogos {o:?}"));
-        }
-        Ok(())
+    #[test]
+    fn the_grammar_on_examples() {
+        use Kind::*;
+        assert_eq!(
+            spans("\"a\\\"b\" \"open\n x.y.z 0x1F_ff 1.x"),
+            (
+                vec![
+                    (Str, 0, 6),
+                    (OpenStr, 7, 12),
+                    (QualIdent, 14, 17),
+                    (DotIdent, 17, 19),
+                    (Number, 20, 27),
+                    (Number, 28, 29),
+                    (DotIdent, 29, 31),
+                ],
+                vec![]
+            )
+        );
+        // A `\` that continues no line is one bad character; what follows it still lexes.
+        assert_eq!(
+            spans("\\/A"),
+            (vec![(Slash, 1, 2), (Ident, 2, 3)], vec![(0, 1)])
+        );
+        assert_eq!(
+            spans("a\\\nb \\ // c\nd \\"),
+            (
+                vec![(Ident, 0, 1), (Ident, 3, 4), (Ident, 12, 13)],
+                vec![(14, 15)]
+            )
+        );
+        assert_eq!(
+            spans("a<b >> . .x 1<<2 \"x\\"),
+            (
+                vec![
+                    (Ident, 0, 1),
+                    (Ident, 2, 3),
+                    (Shr, 4, 6),
+                    (DotIdent, 9, 11),
+                    (Number, 12, 13),
+                    (Shl, 13, 15),
+                    (Number, 15, 16),
+                    (OpenStr, 17, 19),
+                ],
+                vec![(1, 2), (7, 8), (19, 20)]
+            )
+        );
+        assert_eq!(kinds("a \\\n\\\nb"), vec![vec![Ident, Ident]]);
+    }
+
+    #[test]
+    fn joined_lines_are_flagged() {
+        let mut lx = LineLexer::new("a \\ ; c\nb\nc\n", FileId(0));
+        let mut d = Diagnostics::new();
+        let mut buf = Vec::new();
+        assert!(lx.next_line(&mut buf, &mut d));
+        assert!(lx.joined());
+        assert_eq!(buf.len(), 2);
+        assert!(lx.next_line(&mut buf, &mut d));
+        assert!(!lx.joined());
+        assert!(!lx.next_line(&mut buf, &mut d));
     }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(2000))]
+        /// On any text: tokens come in order and never overlap; each token's text lexes
+        /// alone to that same token; a bad character is reported as a whole character.
         #[test]
-        fn hand_lexer_matches_the_logos_grammar(src in "([a-zA-Z_0-9.\"\\\\;/=,:()+*%<>&|^~$@#-]|[ \t\r\n]|\u{e9}){0,60}") {
-            prop_assert_eq!(agree(&src), Ok(()));
-        }
-    }
-
-    #[test]
-    fn hand_lexer_matches_on_the_examples() {
-        for src in [
-            "a: alu=ADD ; c\n.x: ba=g.y // c\n",
-            "\"a\\\"b\" \"open\n x.y.z 0x1F_ff 1.x",
-            "a\\\nb \\ // c\nd \\",
-        ] {
-            assert_eq!(agree(src), Ok(()), "{src:?}");
+        fn tokens_are_ordered_and_relex_to_themselves(src in "([a-zA-Z_0-9.\"\\\\;/=,:()+*%<>&|^~$@#-]|[ \t\r\n]|\u{e9}){0,60}") {
+            let (toks, bad) = spans(&src);
+            let mut last = 0;
+            for &(kind, s, e) in &toks {
+                prop_assert!(last <= s && s < e, "{:?}", toks);
+                last = e;
+                let (alone, alone_bad) = spans(&src[s as usize..e as usize]);
+                prop_assert_eq!(alone, vec![(kind, 0, e - s)]);
+                prop_assert!(alone_bad.is_empty());
+            }
+            for (s, e) in bad {
+                prop_assert!(src.is_char_boundary(s) && src.is_char_boundary(e));
+            }
         }
     }
 }

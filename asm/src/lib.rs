@@ -12,8 +12,8 @@
 //! 2. **parse**: statement structure, and expressions (module `expr`);
 //! 3. **expand**: `.include` files read in place, macros substituted, items encoded into
 //!    words where no symbol is needed. Passes 1 to 3 run line by line, so no token list of
-//!    the whole program is ever held; a fast path reads plain `field=VALUE` lines straight
-//!    from their bytes. The result is a compact program;
+//!    the whole program is ever held; a fast path takes plain `field=VALUE` lines straight
+//!    from their tokens. The result is a compact program;
 //! 4. **layout**: addresses for words and labels, `.org`, overlap and microstore checks, the
 //!    symbol table;
 //! 5. **resolve**: constants, and the fields whose values use symbols;

@@ -197,14 +197,19 @@ impl Expander<'_> {
         let mut line: Vec<Tok> = Vec::with_capacity(64);
         let mut recording: Option<Macro> = None;
         loop {
-            if self.fast_path && recording.is_none() {
-                if let Some(next) = self.fast_line(file, &text, lexer.position()) {
-                    lexer.skip_to(next);
-                    continue;
-                }
-            }
+            let diags_before = self.diags.len();
             if !lexer.next_line(&mut line, self.diags) {
                 break;
+            }
+            // A plain line, joined from none and lexed without a problem, may take the fast
+            // path.
+            if self.fast_path
+                && recording.is_none()
+                && !lexer.joined()
+                && self.diags.len() == diags_before
+                && self.fast_line(file, &text, &line)
+            {
+                continue;
             }
             let Some(&first) = line.first() else { continue };
             if let Some(m) = recording.as_mut() {
