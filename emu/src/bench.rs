@@ -187,3 +187,86 @@ pub fn peak_rss_kib() -> Option<u64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     line.split_whitespace().nth(1)?.parse().ok()
 }
+
+/// The figures of one benchmark run, as both `cargo bench -p emu` and `uemu bench` print them.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// Untraced, a hundredth of the cycles (for the memory comparison).
+    pub short: Measurement,
+    /// Untraced, the full run.
+    pub long: Measurement,
+    /// Text trace written to the trace file.
+    pub traced: Measurement,
+    /// Size of the trace file, bytes.
+    pub trace_bytes: u64,
+    /// Where the trace went.
+    pub trace_path: std::path::PathBuf,
+    /// Peak resident set (KiB) at the start, after the short run, after the long run, after the
+    /// trace.
+    pub rss_kib: [Option<u64>; 4],
+}
+
+/// Runs the benchmark: `cycles` untraced (and a hundredth of that first), then `trace_cycles`
+/// writing the text trace to `trace_path` (left in place for the caller).
+pub fn run_report(
+    cycles: u64,
+    trace_cycles: u64,
+    trace_path: &std::path::Path,
+) -> std::io::Result<Report> {
+    let start = peak_rss_kib();
+    let short = run_untraced(cycles / 100);
+    let after_short = peak_rss_kib();
+    let long = run_untraced(cycles);
+    let after_long = peak_rss_kib();
+    let file = std::fs::File::create(trace_path)?;
+    let out = std::io::BufWriter::with_capacity(1 << 20, file);
+    let traced = run_text_trace(trace_cycles, out)?;
+    let trace_bytes = std::fs::metadata(trace_path).map(|m| m.len()).unwrap_or(0);
+    Ok(Report {
+        short,
+        long,
+        traced,
+        trace_bytes,
+        trace_path: trace_path.to_path_buf(),
+        rss_kib: [start, after_short, after_long, peak_rss_kib()],
+    })
+}
+
+impl std::fmt::Display for Report {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kib = |v: Option<u64>| v.map_or("n/a".to_string(), |k| format!("{k} KiB"));
+        writeln!(
+            f,
+            "tracing off: {} cycles in {:.3} s = {:.1} M cycles/s",
+            self.long.cycles,
+            self.long.elapsed.as_secs_f64(),
+            self.long.rate() / 1e6
+        )?;
+        writeln!(
+            f,
+            "             ({} cycles: {:.1} M cycles/s)",
+            self.short.cycles,
+            self.short.rate() / 1e6
+        )?;
+        writeln!(
+            f,
+            "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s ({} MB to {})",
+            self.traced.cycles,
+            self.traced.elapsed.as_secs_f64(),
+            self.traced.rate() / 1e6,
+            self.trace_bytes / 1_000_000,
+            self.trace_path.display()
+        )?;
+        let [start, short, long, trace] = self.rss_kib;
+        write!(
+            f,
+            "peak memory (VmHWM): start {}, after {} cycles {}, after {} cycles {}, after the trace {}",
+            kib(start),
+            self.short.cycles,
+            kib(short),
+            self.long.cycles,
+            kib(long),
+            kib(trace)
+        )
+    }
+}

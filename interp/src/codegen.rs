@@ -3,7 +3,7 @@
 //! [`IterationProgram`] lists, for each of the six decisions, the accumulator's start, the table
 //! terms in order, the dead band and the lever. This module turns that list into `.uasm`: one ALU
 //! word per term (the first term also takes the start register), and each term's table lookup
-//! started [`TABLE_LATENCY`] words before the word that adds it, so the table unit streams one
+//! started [`table_latency`] words before the word that adds it, so the table unit streams one
 //! word a cycle. The step former takes each decision's sign in the word that adds its last term;
 //! the strobe rides on the last word. theta1 matches X or Y, so there are two bodies, `track_x`
 //! and `track_y`, chosen by the caller from the T1XY comparator.
@@ -20,8 +20,11 @@ use robot::track::Interpolator;
 use robot::track::program::{Decision, IterationProgram, Lever, Start, Term};
 use std::fmt::Write as _;
 
-/// Cycles from the word that starts a lookup to the word that reads it (the machine's default).
-pub const TABLE_LATENCY: usize = 2;
+/// Cycles from the word that starts a lookup to the word that reads it: the latency of the
+/// machine the microprogram runs on (`isa::machine::MachineConfig`).
+pub fn table_latency() -> usize {
+    isa::machine::MachineConfig::default().table_latency as usize
+}
 
 /// Why the operation list cannot be turned into microcode.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -49,7 +52,7 @@ pub enum CodegenError {
 struct Op {
     /// The word's fields (ALU and step former), without the lookup.
     fields: String,
-    /// The term this word adds (its lookup is started `TABLE_LATENCY` words earlier).
+    /// The term this word adds (its lookup is started [`table_latency`] words earlier).
     term: Option<Term>,
     /// A comment for the listing.
     comment: String,
@@ -219,13 +222,14 @@ fn body(
     if pending_branch.is_some() {
         return Err(CodegenError::CheckAtEnd);
     }
-    let words = ops.len() + TABLE_LATENCY;
+    let latency = table_latency();
+    let words = ops.len() + latency;
     writeln!(out, "{label}:").unwrap();
     for w in 0..words {
         let mut fields = Vec::new();
         let mut comment = Vec::new();
-        if w >= TABLE_LATENCY {
-            let op = &ops[w - TABLE_LATENCY];
+        if w >= latency {
+            let op = &ops[w - latency];
             fields.push(op.fields.clone());
             comment.push(op.comment.clone());
         } else {
@@ -270,7 +274,12 @@ pub fn generate(model: &Interpolator) -> Result<String, CodegenError> {
     .unwrap();
     writeln!(out, "; Do not edit: a test fails when this file is stale.").unwrap();
     writeln!(out, ";").unwrap();
-    writeln!(out, "; Each word adds one table term into ACC; its lookup was started {TABLE_LATENCY} words earlier.").unwrap();
+    writeln!(
+        out,
+        "; Each word adds one table term into ACC; its lookup was started {} words earlier.",
+        table_latency()
+    )
+    .unwrap();
     writeln!(
         out,
         "; Registers: ACC, CR2M, ZF, X2F, Y2F, AZ2 (microcode/regs.uasm). Jumps to track_done."

@@ -406,22 +406,6 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     println!(
         "uemu bench: workload = emu::bench::workload (7-word inner loop: ALU, table lookup, branches)"
     );
-    let before = emu::bench::peak_rss_kib();
-    let short = emu::bench::run_untraced(args.cycles / 100);
-    let after_short = emu::bench::peak_rss_kib();
-    let long = emu::bench::run_untraced(args.cycles);
-    let after_long = emu::bench::peak_rss_kib();
-    println!(
-        "tracing off: {} cycles in {:.3} s = {:.1} M cycles/s",
-        long.cycles,
-        long.elapsed.as_secs_f64(),
-        long.rate() / 1e6
-    );
-    println!(
-        "             ({} cycles: {:.1} M cycles/s)",
-        short.cycles,
-        short.rate() / 1e6
-    );
     if let Some(parent) = args
         .trace_file
         .parent()
@@ -429,31 +413,9 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     {
         let _ = std::fs::create_dir_all(parent);
     }
-    let out = create(&args.trace_file)?;
-    let traced = emu::bench::run_text_trace(args.trace_cycles, out)
+    let report = emu::bench::run_report(args.cycles, args.trace_cycles, &args.trace_file)
         .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
-    let after_trace = emu::bench::peak_rss_kib();
-    let size = std::fs::metadata(&args.trace_file)
-        .map(|m| m.len())
-        .unwrap_or(0);
-    println!(
-        "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s ({} MB to {})",
-        traced.cycles,
-        traced.elapsed.as_secs_f64(),
-        traced.rate() / 1e6,
-        size / 1_000_000,
-        args.trace_file.display()
-    );
-    let kib = |v: Option<u64>| v.map_or("n/a".to_string(), |k| format!("{k} KiB"));
-    println!(
-        "peak memory (VmHWM): start {}, after {} cycles {}, after {} cycles {}, after the trace {}",
-        kib(before),
-        short.cycles,
-        kib(after_short),
-        long.cycles,
-        kib(after_long),
-        kib(after_trace)
-    );
+    println!("{report}");
     let _ = std::fs::remove_file(&args.trace_file);
     Ok(ExitCode::SUCCESS)
 }
