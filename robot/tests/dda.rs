@@ -122,7 +122,7 @@ proptest! {
         let kind = Segment::Arc { plane, center: v(c), end: v(end), direction };
         // As fast as the DDA allows (at most one clock an iteration): a small arc moves less
         // than a unit a clock, so its highest feed is lower; take what the refusal names.
-        let mut dda = match Dda::new(&spec(kind.clone(), 4e5, 1e12), start, 1.0, 1e6) {
+        let mut dda = match Dda::new(&spec(kind, 4e5, 1e12), start, 1.0, 1e6) {
             Err(DdaError::FeedTooHigh { max_mm_s, .. }) => {
                 Dda::new(&spec(kind, 0.9 * max_mm_s, 1e12), start, 1.0, 1e6).unwrap()
             }
