@@ -8,9 +8,14 @@
 //! the strobe rides on the last word. theta1 matches X or Y, so there are two bodies, `track_x`
 //! and `track_y`, chosen by the caller from the T1XY comparator.
 //!
-//! After the Z and the lateral decisions, two more words compare E with the profile's
-//! lost-tracking limit (`Profile::lost_limits`) and branch to `fault_lost` (the second branch
-//! rides on the next decision's first word).
+//! The body is a subroutine: the caller picks `track_x` or `track_y` with one `JSRP` (the
+//! Am2910's register holds `track_y`), and the last word strobes the steps and returns.
+//!
+//! Lost tracking: the Z and the lateral decisions leave their error, less the dead band, in the
+//! registers `EZ` and `EL` (the dead band's first word writes it there for free). The macro
+//! `lost_checks`, also generated, compares them with the profile's limits
+//! (`Profile::lost_limits`) and branches to `fault_lost`; the iteration loops run it after each
+//! body, where the DDA leaves cycles to spare.
 //!
 //! The output is committed under `microcode/generated/`; `interp codegen` rewrites it and a test
 //! fails when it is stale.
@@ -35,9 +40,6 @@ pub enum CodegenError {
         /// The joint (1-based).
         joint: usize,
     },
-    /// A lost-tracking check on the last decision: its second branch has no word to ride on.
-    #[error("the lost-tracking check needs a decision after the checked one")]
-    CheckAtEnd,
     /// A dead band that no immediate can hold.
     #[error("theta{joint}: dead band {band} fits neither a 16-bit immediate nor imm << 16")]
     Band {
@@ -114,8 +116,14 @@ fn immediate(band: i32, joint: usize) -> Result<String, CodegenError> {
     }
 }
 
-/// The ALU words of one decision: its E, its dead band, its lever.
-fn decision_ops(d: &Decision, band: i32, ops: &mut Vec<Op>) -> Result<(), CodegenError> {
+/// The ALU words of one decision: its E, its dead band, its lever. With `keep`, E less the band
+/// is also written to that register (by the band's first word, or by a word of its own).
+fn decision_ops(
+    d: &Decision,
+    band: i32,
+    keep: Option<&str>,
+    ops: &mut Vec<Op>,
+) -> Result<(), CodegenError> {
     let j = d.joint + 1;
     let stj = format!("stj=J{j}");
     // The lever when it needs no ALU word: on the word that sets the error sign.
@@ -139,12 +147,24 @@ fn decision_ops(d: &Decision, band: i32, ops: &mut Vec<Op>) -> Result<(), Codege
             comment: format!("theta{j} E: {t}"),
         });
     }
-    if band != 0 {
+    if band == 0 {
+        if let Some(r) = keep {
+            ops.push(Op {
+                fields: format!("src=ZA a=ACC alu=ADD b={r} dst=RAMF"),
+                term: None,
+                comment: format!("theta{j}: {r} = E, for the lost-tracking check"),
+            });
+        }
+    } else {
         let imm = immediate(band, d.joint)?;
+        let (dst, also) = match keep {
+            Some(r) => (format!("b={r} dst=RAMF"), format!("; {r} = E - band")),
+            None => ("dst=NOP".to_string(), String::new()),
+        };
         ops.push(Op {
-            fields: format!("{imm} src=DA alu=SUBR cin=ONE a=ACC dst=NOP {stj} stm=EHI"),
+            fields: format!("{imm} src=DA alu=SUBR cin=ONE a=ACC {dst} {stj} stm=EHI"),
             term: None,
-            comment: format!("theta{j}: E - band ({band}) > 0 ?"),
+            comment: format!("theta{j}: E - band ({band}) > 0 ?{also}"),
         });
         ops.push(Op {
             fields: format!("{imm} src=DA alu=ADD a=ACC dst=NOP {stj} stm=ELO{free_lever}"),
@@ -170,6 +190,72 @@ fn decision_ops(d: &Decision, band: i32, ops: &mut Vec<Op>) -> Result<(), Codege
     Ok(())
 }
 
+/// The register that keeps a decision's error for the lost-tracking check: `EZ` for theta2
+/// (the Z test), `EL` for theta1 (the lateral test), none when the profile checks nothing.
+fn kept_register(joint: usize, profile: &Profile) -> Option<&'static str> {
+    let (z, lateral) = profile.lost_limits();
+    match joint {
+        1 if z != 0 => Some("EZ"),
+        0 if lateral != 0 => Some("EL"),
+        _ => None,
+    }
+}
+
+/// The `lost_checks` macro: `fault_lost` when a kept error is past its limit. A kept value is
+/// `E - band`, so `E > L` is `kept - (L - band) > 0` and `E < -L` is `kept + (L + band) < 0`;
+/// each test's branch rides on the next word.
+fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, CodegenError> {
+    let (lz, ll) = profile.lost_limits();
+    let mut words: Vec<(String, String)> = Vec::new();
+    let mut pending: Option<String> = None;
+    for d in program.decisions(true) {
+        let (Some(r), limit) = (
+            kept_register(d.joint, profile),
+            if d.joint == 1 { lz } else { ll },
+        ) else {
+            continue;
+        };
+        let band = profile.dead_band.lsb(d.band, profile);
+        let j = d.joint + 1;
+        let hi = immediate(limit - band, d.joint)?;
+        let lo = immediate(limit + band, d.joint)?;
+        let mut first = format!("{hi} src=DA alu=SUBR cin=ONE a={r} dst=NOP sl=LOAD");
+        if let Some(b) = pending.take() {
+            first.push(' ');
+            first.push_str(&b);
+        }
+        words.push((first, format!("theta{j}: E - {limit} > 0 ?")));
+        words.push((
+            format!(
+                "{lo} src=DA alu=ADD a={r} dst=NOP sl=LOAD seq=CJP cc=LE pol=FALSE ba=fault_lost"
+            ),
+            format!("theta{j}: E + {limit} < 0 ?; fault when E > {limit}"),
+        ));
+        pending = Some("seq=CJP cc=LT ba=fault_lost".to_string());
+    }
+    let mut out = String::new();
+    writeln!(
+        out,
+        "; lost_checks: {} words; fault_lost when |E| of theta2 (Z) or theta1 (lateral) is past",
+        words.len() + usize::from(pending.is_some())
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "; its limit ({lz} and {ll} in their words). Run after each tracking body."
+    )
+    .unwrap();
+    writeln!(out, ".macro lost_checks").unwrap();
+    for (w, c) in &words {
+        writeln!(out, "    {w:<100} ; {c}").unwrap();
+    }
+    if let Some(b) = pending {
+        writeln!(out, "    {b:<100} ; fault when E < -limit").unwrap();
+    }
+    writeln!(out, ".endm").unwrap();
+    Ok(out)
+}
+
 /// One body (`track_x` or `track_y`): the words, scheduled.
 fn body(
     label: &str,
@@ -179,48 +265,9 @@ fn body(
     out: &mut String,
 ) -> Result<usize, CodegenError> {
     let mut ops = Vec::new();
-    let (lost_z, lost_lateral) = profile.lost_limits();
-    let mut pending_branch: Option<String> = None;
     for d in program.decisions(match_x) {
         let band = profile.dead_band.lsb(d.band, profile);
-        let first = ops.len();
-        decision_ops(d, band, &mut ops)?;
-        if let Some(branch) = pending_branch.take() {
-            ops[first].fields.push(' ');
-            ops[first].fields.push_str(&branch);
-        }
-        // Lost tracking: after the Z and the lateral decisions, |E| past its limit faults. E is
-        // still in ACC (the lever sum, when there is one, comes after and is not checked here:
-        // the check words go right after E's own words).
-        let limit = match d.joint {
-            1 => lost_z,
-            0 => lost_lateral,
-            _ => 0,
-        };
-        if limit != 0 {
-            let at = first + d.terms.len() + if band != 0 { 2 } else { 0 };
-            let imm = immediate(limit, d.joint)?;
-            let j = d.joint + 1;
-            let check = [
-                Op {
-                    fields: format!("{imm} src=DA alu=SUBR cin=ONE a=ACC dst=NOP sl=LOAD"),
-                    term: None,
-                    comment: format!("theta{j} lost? E - {limit}"),
-                },
-                Op {
-                    fields: format!(
-                        "{imm} src=DA alu=ADD a=ACC dst=NOP sl=LOAD seq=CJP cc=LE pol=FALSE ba=fault_lost"
-                    ),
-                    term: None,
-                    comment: format!("theta{j} lost? E + {limit}; fault when E > {limit}"),
-                },
-            ];
-            ops.splice(at..at, check);
-            pending_branch = Some("seq=CJP cc=LT ba=fault_lost".to_string());
-        }
-    }
-    if pending_branch.is_some() {
-        return Err(CodegenError::CheckAtEnd);
+        decision_ops(d, band, kept_register(d.joint, profile), &mut ops)?;
     }
     let latency = table_latency();
     let words = ops.len() + latency;
@@ -243,8 +290,8 @@ fn body(
             fields.push("seq=CJP cc=LIMIT ba=fault_limit".to_string());
         }
         if w + 1 == words {
-            fields.push("stb=STEP seq=CJP ba=track_done".to_string());
-            comment.push("strobe the six steps".to_string());
+            fields.push("stb=STEP seq=CRTN".to_string());
+            comment.push("strobe the six steps, return".to_string());
         }
         let text = if fields.is_empty() {
             "nop".to_string()
@@ -256,8 +303,27 @@ fn body(
     Ok(words)
 }
 
-/// The generated file for one profile: both bodies, with a header saying where it comes from.
-pub fn generate(model: &Interpolator) -> Result<String, CodegenError> {
+/// The generated files of one profile, as (path relative to the workspace root, text): the
+/// tracking bodies ([`generated_path`]) and the `lost_checks` macro ([`generated_checks_path`],
+/// included before the program that uses it).
+pub fn generate(model: &Interpolator) -> Result<[(String, String); 2], CodegenError> {
+    let profile = &model.profile;
+    let mut checks = String::new();
+    writeln!(
+        checks,
+        "; GENERATED by `cargo run -p interp -- codegen` for profile `{}`. Do not edit.",
+        profile.name
+    )
+    .unwrap();
+    checks.push_str(&lost_checks(&model.program, profile)?);
+    Ok([
+        (generated_path(profile), bodies(model)?),
+        (generated_checks_path(profile), checks),
+    ])
+}
+
+/// The tracking bodies of one profile, with a header saying where they come from.
+fn bodies(model: &Interpolator) -> Result<String, CodegenError> {
     let profile = &model.profile;
     let program = &model.program;
     let mut out = String::new();
@@ -282,7 +348,12 @@ pub fn generate(model: &Interpolator) -> Result<String, CodegenError> {
     .unwrap();
     writeln!(
         out,
-        "; Registers: ACC, CR2M, ZF, X2F, Y2F, AZ2 (microcode/regs.uasm). Jumps to track_done."
+        "; Registers: ACC, CR2M, ZF, X2F, Y2F, AZ2, EZ, EL (microcode/regs.uasm). Subroutines:"
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "; called by JSRP (track_x on T1XY, else the Am2910 register: track_y), return by CRTN."
     )
     .unwrap();
     writeln!(out).unwrap();
@@ -302,7 +373,12 @@ pub fn generate(model: &Interpolator) -> Result<String, CodegenError> {
     Ok(out)
 }
 
-/// Where the generated file of a profile lives, relative to the workspace root.
+/// Where the generated tracking bodies of a profile live, relative to the workspace root.
 pub fn generated_path(profile: &Profile) -> String {
     format!("microcode/generated/track_{}.uasm", profile.name)
+}
+
+/// Where the generated `lost_checks` macro of a profile lives, relative to the workspace root.
+pub fn generated_checks_path(profile: &Profile) -> String {
+    format!("microcode/generated/checks_{}.uasm", profile.name)
 }

@@ -111,14 +111,17 @@ pub fn job_words(
             job: job.name.clone(),
             message: e.to_string(),
         })?;
-    let dda =
-        JobDda::new(job, profile.dda_unit_mm(), profile.iteration_rate_hz as f64).map_err(|e| {
-            HarnessError::Dda {
-                job: job.name.clone(),
-                segment: e.segment,
-                message: e.source.to_string(),
-            }
-        })?;
+    let dda = JobDda::with_phases(
+        job,
+        profile.dda_unit_mm(),
+        f64::from(profile.iteration_rate_hz),
+        profile.dda_phases,
+    )
+    .map_err(|e| HarnessError::Dda {
+        job: job.name.clone(),
+        segment: e.segment,
+        message: e.source.to_string(),
+    })?;
     let start = dda.position();
     let load = MachineLoad::new(
         &model.geometry,
@@ -151,7 +154,9 @@ pub fn job_words(
                 w.push(f.frn_max);
                 w.push(f.dfrn);
                 w.push(f.clocks_left);
-                w.extend(line.ivp.map(|v| u32::from(v) << 16));
+                w.extend(line.ivp.map(|v| line.modulus - v));
+                w.push(line.modulus);
+                w.push(line.rem[0]);
                 line.sign
             }
             Dda::Arc(arc) => {
@@ -316,14 +321,32 @@ pub fn compare(model: &Run, machine: &MachineRun) -> Option<Mismatch> {
     None
 }
 
-/// Counts, for every iteration, the cycles the machine is busy: from the word after the wait for
-/// the timer tick (`iter` or `siter`) to the next such word, less the cycles spent waiting. A
+/// The words that wait for the timer tick: `CJP cc=TICK pol=FALSE` to themselves. Every
+/// iteration begins when one of them lets go (the settle loop's `siter` among them).
+pub fn wait_words(program: &Microprogram) -> Vec<u16> {
+    use isa::am2910::Instruction;
+    use isa::microword::{Condition, Polarity};
+    (0..isa::microword::MICROSTORE_WORDS as u16)
+        .filter(|&a| {
+            program.image.get(usize::from(a)).is_some_and(|w| {
+                let d = w.decode();
+                d.seq == Instruction::CJP
+                    && d.cc == Condition::TICK
+                    && d.pol == Polarity::FALSE
+                    && d.ba == a
+            })
+        })
+        .collect()
+}
+
+/// Counts, for every iteration, the cycles the machine is busy: from the word after a wait for
+/// the timer tick ([`wait_words`]) to the next such word, less the cycles spent waiting. A
 /// segment load at a segment's end counts to the iteration that ended it; the job load before the
 /// first iteration does not count. An iteration longer than the timer period shows as such: the
 /// tick is already set when the next wait is reached.
 #[derive(Debug, Clone, Default)]
 pub struct IterationMeter {
-    wait_words: [u16; 2],
+    wait: Vec<bool>,
     busy: u64,
     started: bool,
     /// Busy cycles of each iteration, in order.
@@ -331,14 +354,14 @@ pub struct IterationMeter {
 }
 
 impl IterationMeter {
-    /// A meter for a program whose wait words are at the labels `iter` and `siter`.
+    /// A meter for the program's wait words.
     pub fn new(program: &Microprogram) -> Result<IterationMeter, HarnessError> {
-        let wait_words = [
-            program.label("iter")? as u16,
-            program.label("siter")? as u16,
-        ];
+        let mut wait = vec![false; isa::microword::MICROSTORE_WORDS + 1];
+        for a in wait_words(program) {
+            wait[usize::from(a)] = true;
+        }
         Ok(IterationMeter {
-            wait_words,
+            wait,
             ..IterationMeter::default()
         })
     }
@@ -346,11 +369,11 @@ impl IterationMeter {
 
 impl emu::Observer for IterationMeter {
     fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
-        let a = info.address;
-        if self.wait_words.contains(&a) {
+        let a = usize::from(info.address);
+        if self.wait[a] {
             return emu::Flow::Continue;
         }
-        if self.wait_words.iter().any(|&w| a == w + 1) {
+        if a > 0 && self.wait[a - 1] {
             if self.started {
                 self.iterations.push(self.busy);
             }
@@ -368,46 +391,78 @@ impl emu::Observer for IterationMeter {
     }
 }
 
-/// The static worst case of one iteration, from the control-flow graph: cycles from the tick
-/// wait word (`iter`, its one cycle of leaving the wait counted) until the next wait word
-/// (`iter`, `siter`), a segment load (`next_seg`) or a fault, over every path through the DDA,
-/// the ramp and both tracking bodies. The wait's own loop is not part of the iteration.
-pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+/// The static worst case of one iteration from each of `starts`, the largest: cycles from the
+/// wait word (its one cycle of leaving the wait counted) until the next wait word, a segment load
+/// (`next_seg`) or a fault, over every path through the DDA, the ramp and both tracking bodies
+/// (the Am2910 register holds `track_y`, as the job load leaves it). The wait's own loop is not
+/// part of the iteration; `exclude` names words no counted path runs.
+fn iteration_bound(
+    program: &Microprogram,
+    starts: &[u16],
+    exclude: &[&str],
+) -> Result<bound::Bound, String> {
     let s = &program.symbols;
-    let mut q = bound::Query::between(s, "iter", "iter").map_err(|e| e.to_string())?;
-    for end in ["siter", "next_seg", "fault_limit"] {
-        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
+    let waits = wait_words(program);
+    let mut ends = waits.clone();
+    for end in ["next_seg", "fault_limit", "fault_lost"] {
+        ends.push(program.label(end).map_err(|e| e.to_string())? as u16);
     }
-    let q = q
-        .exclude_edge(s, "iter", "iter")
-        .map_err(|e| e.to_string())?;
-    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
+    let track_y = program.label("track_y").map_err(|e| e.to_string())? as u16;
+    let mut worst: Option<bound::Bound> = None;
+    for &from in starts {
+        let mut q = bound::Query::new(from, from);
+        q.to = ends.clone();
+        q.loop_bounds = bound::LoopBound::from_labels(s);
+        q.counter = Some(track_y);
+        q.exclude.push(bound::Exclusion::Edge { from, to: from });
+        for place in exclude {
+            q = q.exclude_word(s, place).map_err(|e| e.to_string())?;
+        }
+        let b = bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())?;
+        if worst
+            .as_ref()
+            .is_none_or(|w| b.worst_cycles > w.worst_cycles)
+        {
+            worst = Some(b);
+        }
+    }
+    worst.ok_or_else(|| "the microprogram has no wait for the timer tick".to_string())
 }
 
-/// The static worst case of one iteration of a line segment: as [`static_iteration_bound`] with
-/// the arc DDA (`arc_clock`) excluded.
+/// The wait words of the segment loops (all but the settle loop's `siter`).
+fn segment_waits(program: &Microprogram) -> Result<Vec<u16>, String> {
+    let siter = program.label("siter").map_err(|e| e.to_string())? as u16;
+    Ok(wait_words(program)
+        .into_iter()
+        .filter(|&a| a != siter)
+        .collect())
+}
+
+/// The static worst case of one iteration of a segment, over every wait word of the segment
+/// loops and every path from it (see [`iteration_bound`]).
+pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    iteration_bound(program, &segment_waits(program)?, &[])
+}
+
+/// The static worst case of one iteration of a line segment: as [`static_iteration_bound`] from
+/// the line loop's wait words only (not the arc loop's `la_wait`).
 pub fn static_line_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
-    let s = &program.symbols;
-    let mut q = bound::Query::between(s, "iter", "iter").map_err(|e| e.to_string())?;
-    for end in ["siter", "next_seg", "fault_limit"] {
-        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
-    }
-    let q = q
-        .exclude_edge(s, "iter", "iter")
-        .and_then(|q| q.exclude_word(s, "arc_clock"))
-        .map_err(|e| e.to_string())?;
-    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
+    let arc = program.label("la_wait").map_err(|e| e.to_string())? as u16;
+    let starts: Vec<u16> = segment_waits(program)?
+        .into_iter()
+        .filter(|&a| a != arc)
+        .collect();
+    iteration_bound(program, &starts, &[])
+}
+
+/// The static worst case of one iteration of an arc segment, from the arc loop's `la_wait`.
+pub fn static_arc_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let arc = program.label("la_wait").map_err(|e| e.to_string())? as u16;
+    iteration_bound(program, &[arc], &[])
 }
 
 /// The static worst case of one settle iteration (tracking only), from `siter`.
 pub fn static_settle_bound(program: &Microprogram) -> Result<bound::Bound, String> {
-    let s = &program.symbols;
-    let mut q = bound::Query::between(s, "siter", "siter").map_err(|e| e.to_string())?;
-    for end in ["iter", "next_seg", "done", "fault_limit"] {
-        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
-    }
-    let q = q
-        .exclude_edge(s, "siter", "siter")
-        .map_err(|e| e.to_string())?;
-    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
+    let siter = program.label("siter").map_err(|e| e.to_string())? as u16;
+    iteration_bound(program, &[siter], &[])
 }

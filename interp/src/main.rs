@@ -251,22 +251,24 @@ fn main() -> ExitCode {
                         return ExitCode::FAILURE;
                     }
                 };
-                let text = match interp::codegen::generate(&model) {
+                let files = match interp::codegen::generate(&model) {
                     Ok(t) => t,
                     Err(e) => {
                         eprintln!("error: profile {}: {e}", profile.name);
                         return ExitCode::FAILURE;
                     }
                 };
-                let path = Path::new(&root).join(interp::codegen::generated_path(&profile));
-                if let Some(dir) = path.parent() {
-                    let _ = std::fs::create_dir_all(dir);
+                for (relative, text) in files {
+                    let path = Path::new(&root).join(relative);
+                    if let Some(dir) = path.parent() {
+                        let _ = std::fs::create_dir_all(dir);
+                    }
+                    if let Err(e) = write_atomic(&path, &text) {
+                        eprintln!("error: cannot write {}: {e}", path.display());
+                        return ExitCode::FAILURE;
+                    }
+                    println!("wrote {}", path.display());
                 }
-                if let Err(e) = write_atomic(&path, &text) {
-                    eprintln!("error: cannot write {}: {e}", path.display());
-                    return ExitCode::FAILURE;
-                }
-                println!("wrote {}", path.display());
             }
             ExitCode::SUCCESS
         }

@@ -40,20 +40,23 @@
 //!
 //! Since `frn < 2^32` there is at most one DDA clock per iteration, and each clock steps each axis
 //! at most once, so the reference moves at most one unit per axis per iteration. A DDA clock
-//! advances the path by between half a unit and one unit (see below), so the highest feed is
-//! between `unit * rate / 2` and `unit * rate`; a higher feed is refused
+//! advances the path by at least one unit on a line and between half a unit and one unit on an
+//! arc (see below), so the highest feed is at least `unit * rate` on a line and between
+//! `unit * rate / 2` and `unit * rate` on an arc; a higher feed is refused
 //! ([`DdaError::FeedTooHigh`] names the highest for the segment).
 //!
 //! ## Line (per DDA clock)
 //!
-//! `IVPk = |Xe_k - Xs_k|` (units). With `n` the bit length of the largest IVP
-//! (`2^(n-1) <= max IVP < 2^n`, `n <= 16`), the integrands are normalized to 16 bits,
-//! `ivp_k = IVPk << (16 - n)` (u16), so a 16-bit add's carry is the overflow of an n-bit register
-//! and the line takes exactly `2^n` clocks. The remainders `rem_k` (u16) start half loaded,
-//! `0x8000`. Each clock, per axis: `rem_k += ivp_k` (16-bit add); a carry out is one step of
-//! `sign(Xe_k - Xs_k)`. After `m` clocks the axis has made `floor(1/2 + m IVPk / 2^n)` steps:
-//! within half a unit of the ideal line at every clock, and exactly at the end after `2^n`.
-//!
+//! `IVPk = |Xe_k - Xs_k|` (units) and the modulus `M = max IVP` (`M <= 65535`): a DDA whose
+//! registers count modulo `M` rather than modulo a power of two, so the dominant axis steps on
+//! every clock and the line takes exactly `M` clocks. The remainders `rem_k` (u32) start half
+//! loaded, `floor(M / 2)`. Each clock, per axis: with `d_k = M - IVPk` (a constant), if
+//! `rem_k >= d_k` (the carry of the 32-bit subtract `rem_k - d_k`) the axis steps by
+//! `sign(Xe_k - Xs_k)` and `rem_k -= d_k`, else `rem_k += IVPk`. So `rem_k` stays in `0..M`
+//! and after `m` clocks the axis has made `floor((floor(M / 2) + m IVPk) / M)` steps: within half
+//! a unit of the ideal line `m / M` of the way along, and exactly `IVPk` at the end.
+//! A clock advances the path by `length / M`, one to `sqrt 3` units.
+
 //! ## Arc (per DDA clock)
 //!
 //! In-plane coordinates relative to the center, `(u, v)` (i32): (x, y) for XY, (y, z) for YZ,
@@ -157,10 +160,12 @@ pub struct FeedRegisters {
 /// The line interpolator's registers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LineRegisters {
-    /// Normalized integrands `IVPk << (16 - n)`.
-    pub ivp: [u16; 3],
-    /// Remainders.
-    pub rem: [u16; 3],
+    /// Integrands `IVPk = |Xe_k - Xs_k|`, units.
+    pub ivp: [u32; 3],
+    /// The modulus `M = max IVPk`: the line's clocks.
+    pub modulus: u32,
+    /// Remainders, `0..M`.
+    pub rem: [u32; 3],
     /// Step sign per axis (-1, 0, +1).
     pub sign: [i8; 3],
 }
@@ -413,24 +418,21 @@ impl Dda {
                     sign[k] = d.signum() as i8;
                     length2 += (d * d) as f64;
                 }
-                let ivp_max = ivp_units.iter().copied().max().unwrap_or(0);
-                if ivp_max == 0 {
+                let modulus = ivp_units.iter().copied().max().unwrap_or(0);
+                if modulus == 0 {
                     return Err(DdaError::ZeroLength);
                 }
-                let n = bit_length(ivp_max);
-                let shift = REMAINDER_BITS - n;
-                let ivp = ivp_units.map(|x| (x << shift) as u16);
-                let clocks = 1u32 << n;
                 let line = LineRegisters {
-                    ivp,
-                    rem: [REMAINDER_HALF; 3],
+                    ivp: ivp_units,
+                    modulus,
+                    rem: [modulus / 2; 3],
                     sign,
                 };
                 (
                     Interpolator::Line(line),
                     end,
-                    length2.sqrt() / f64::from(clocks),
-                    clocks,
+                    length2.sqrt() / f64::from(modulus),
+                    modulus,
                 )
             }
             Segment::Arc {
@@ -597,10 +599,12 @@ impl Dda {
             Interpolator::Line(line) => {
                 let mut steps = [0i8; 3];
                 for (k, step) in steps.iter_mut().enumerate() {
-                    let (rem, carry) = line.rem[k].overflowing_add(line.ivp[k]);
-                    line.rem[k] = rem;
-                    if carry {
+                    let d = line.modulus - line.ivp[k];
+                    if line.rem[k] >= d {
+                        line.rem[k] -= d;
                         *step = line.sign[k];
+                    } else {
+                        line.rem[k] += line.ivp[k];
                     }
                 }
                 (steps, f.clocks_left == 0)
@@ -821,16 +825,29 @@ pub struct JobDda {
 impl JobDda {
     /// Sets up every segment's DDA from the job's start point rounded to units.
     pub fn new(job: &Job, unit_mm: f64, iteration_rate_hz: f64) -> Result<JobDda, JobDdaError> {
+        JobDda::with_phases(job, unit_mm, iteration_rate_hz, 1)
+    }
+
+    /// As [`JobDda::new`], for a [`PhasedDda`] of `phases` iterations per period: a line
+    /// segment's DDA runs at `iteration_rate_hz / phases`, an arc's at `iteration_rate_hz`.
+    pub fn with_phases(
+        job: &Job,
+        unit_mm: f64,
+        iteration_rate_hz: f64,
+        phases: u32,
+    ) -> Result<JobDda, JobDdaError> {
         let first =
             to_units(&job.start, unit_mm).map_err(|source| JobDdaError { segment: 0, source })?;
         let mut start = first;
         let mut ddas = Vec::with_capacity(job.segments.len());
         for (index, segment) in job.segments.iter().enumerate() {
-            let dda = Dda::new(segment, start, unit_mm, iteration_rate_hz).map_err(|source| {
-                JobDdaError {
-                    segment: index,
-                    source,
-                }
+            let rate = match segment.kind {
+                Segment::Line { .. } => iteration_rate_hz / f64::from(phases.max(1)),
+                Segment::Arc { .. } => iteration_rate_hz,
+            };
+            let dda = Dda::new(segment, start, unit_mm, rate).map_err(|source| JobDdaError {
+                segment: index,
+                source,
             })?;
             start = dda.end();
             ddas.push(dda);
@@ -899,5 +916,113 @@ impl JobDda {
             let s = d.steps_taken();
             [acc[0] + s[0], acc[1] + s[1], acc[2] + s[2]]
         })
+    }
+}
+
+/// A [`JobDda`] whose line segments run in periods of `phases` iterations (see
+/// [`crate::profile::Profile::dda_phases`]): iteration 0 of a period runs the line DDA's
+/// iteration (ramp, feed-rate accumulator and, on its carry, a clock); the clock's steps then
+/// reach the reference one axis per iteration, x in iteration 1, y in 2, z in 3, and a line is
+/// done at the end of the period of its last clock. Arc segments run one DDA iteration per
+/// iteration, as with `phases = 1`. The inner DDA is set up by [`JobDda::with_phases`] (a line's
+/// ramp and feed numbers count periods).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhasedDda {
+    inner: JobDda,
+    phases: u32,
+    phase: u32,
+    segment: usize,
+    pending: [i8; 3],
+    clock: bool,
+    done: bool,
+    finished: bool,
+    position: [i32; 3],
+}
+
+impl PhasedDda {
+    /// Sets up the job's DDA for `phases` iterations per period (1 or 4) at `iteration_rate_hz`.
+    pub fn new(
+        job: &Job,
+        unit_mm: f64,
+        iteration_rate_hz: f64,
+        phases: u32,
+    ) -> Result<PhasedDda, JobDdaError> {
+        assert!(matches!(phases, 1 | 4), "dda phases must be 1 or 4");
+        let inner = JobDda::with_phases(job, unit_mm, iteration_rate_hz, phases)?;
+        let position = inner.position();
+        Ok(PhasedDda {
+            inner,
+            phases,
+            phase: 0,
+            segment: 0,
+            pending: [0; 3],
+            clock: false,
+            done: false,
+            finished: false,
+            position,
+        })
+    }
+
+    /// One tracking iteration. `clock` is true in the iterations that move the reference or
+    /// start a clock; `steps` are the steps that reach the reference in this iteration.
+    pub fn iterate(&mut self) -> JobDdaOutput {
+        let arc_next = || {
+            let next = self.inner.segments().get(self.inner.segment_index());
+            next.is_some_and(|d| matches!(d.interpolator(), Interpolator::Arc(_)))
+        };
+        if self.phases == 1 || (self.phase == 0 && !self.finished && arc_next()) {
+            let out = self.inner.iterate();
+            self.position = self.inner.position();
+            self.segment = out.segment;
+            self.finished = out.output.done;
+            return out;
+        }
+        if self.finished {
+            return JobDdaOutput {
+                segment: self.segment,
+                output: DdaOutput {
+                    clock: false,
+                    steps: [0; 3],
+                    done: true,
+                },
+            };
+        }
+        let mut steps = [0i8; 3];
+        if self.phase == 0 {
+            let out = self.inner.iterate();
+            self.segment = out.segment;
+            self.clock = out.output.clock;
+            self.pending = [0; 3];
+            self.done = out.output.done;
+            if self.clock {
+                match self.inner.segments()[out.segment].interpolator() {
+                    Interpolator::Line(_) => self.pending = out.output.steps,
+                    Interpolator::Arc(_) => steps = out.output.steps,
+                }
+            }
+        } else if let Some(&step) = self.pending.get(self.phase as usize - 1) {
+            steps[self.phase as usize - 1] = step;
+        }
+        for (p, s) in self.position.iter_mut().zip(steps) {
+            *p += i32::from(s);
+        }
+        let clock = self.clock && (self.phase == 0 || steps != [0; 3]);
+        self.phase = (self.phase + 1) % self.phases;
+        let done = self.done && self.phase == 0;
+        self.finished = done;
+        JobDdaOutput {
+            segment: self.segment,
+            output: DdaOutput { clock, steps, done },
+        }
+    }
+
+    /// The reference position, units (what the tracking sees).
+    pub fn position(&self) -> [i32; 3] {
+        self.position
+    }
+
+    /// The inner DDA (its registers count periods).
+    pub fn inner(&self) -> &JobDda {
+        &self.inner
     }
 }

@@ -11,11 +11,14 @@
 //! * [`track`]: the tracking algorithm (sign tests, no inverse Jacobian) in floating point and in
 //!   bit-exact fixed point, the golden model of the microprogram.
 //! * [`measure`]: path error, orientation error, joint rates, lost-tracking detection and reports.
+//! * [`random`]: seeded random reachable jobs (lines and arcs) in named regions across the
+//!   working range, for studies.
 
 pub mod dda;
 pub mod job;
 pub mod kinematics;
 pub mod measure;
 pub mod profile;
+pub mod random;
 pub mod tables;
 pub mod track;

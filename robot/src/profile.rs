@@ -144,6 +144,14 @@ pub struct Profile {
     /// Where theta2 takes its lever.
     #[serde(default)]
     pub theta2_lever: Theta2Lever,
+    /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
+    /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
+    /// runs the ramp and the accumulator, iterations 1, 2, 3 each step one line axis (x, y, z)
+    /// of that clock, so no iteration does more than one axis's work. An arc's clock runs whole
+    /// in iteration 0. The DDA then runs at `iteration_rate_hz / dda_phases`, which divides the
+    /// highest feed by the same factor (see [`Profile::dda_rate_hz`] and [`crate::dda::PhasedDda`]).
+    #[serde(default = "default_dda_phases")]
+    pub dda_phases: u32,
     /// Iterations run after the reference has stopped, to let the arm settle.
     pub settle_iterations: u32,
     /// Tracking is lost, and the machine faults with motion held, when the Z error or the
@@ -154,6 +162,10 @@ pub struct Profile {
 
 fn default_lost_error_mm() -> f64 {
     2.0
+}
+
+fn default_dda_phases() -> u32 {
+    1
 }
 
 /// Why a profile cannot be used.
@@ -202,6 +214,7 @@ impl Profile {
             },
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Zam,
+            dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
         }
@@ -227,6 +240,7 @@ impl Profile {
             },
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Constant,
+            dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),
         }
@@ -325,6 +339,13 @@ impl Profile {
                 "must be positive and at most clock_hz",
             ));
         }
+        if !matches!(self.dda_phases, 1 | 4) {
+            return Err(field(
+                "dda_phases",
+                self.dda_phases.to_string(),
+                "must be 1 (whole DDA clocks) or 4 (one line axis per iteration)",
+            ));
+        }
         let band = &self.dead_band;
         for (name, v) in [
             ("dead_band.position_mm", band.position_mm),
@@ -346,6 +367,11 @@ impl Profile {
     /// The fastest any joint can turn: one step per iteration, rad/s.
     pub fn max_joint_rate_rad_s(&self) -> f64 {
         self.dtheta_rad() * self.iteration_rate_hz as f64
+    }
+
+    /// The rate of the DDA's ramp and feed-rate accumulator: `iteration_rate_hz / dda_phases`.
+    pub fn dda_rate_hz(&self) -> f64 {
+        f64::from(self.iteration_rate_hz) / f64::from(self.dda_phases)
     }
 
     /// Microcycles available per iteration.

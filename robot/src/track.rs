@@ -24,7 +24,7 @@ pub mod program;
 pub use fixed::{FixedTracker, fixed_error_sign};
 pub use float::{FloatTracker, float_error_sign};
 
-use crate::dda::{DdaError, JobDda};
+use crate::dda::{DdaError, PhasedDda};
 use crate::job::Job;
 use crate::kinematics::{Geometry, KinematicsError, Limits};
 use crate::profile::{BandWord, Profile, ProfileError, Theta1Choice};
@@ -456,13 +456,14 @@ impl Interpolator {
                 source,
             })?;
         let unit = self.profile.dda_unit_mm();
-        let rate = self.profile.iteration_rate_hz as f64;
+        let rate = f64::from(self.profile.iteration_rate_hz);
         let dda_error = |segment: usize, e: DdaError| TrackError::Dda {
             job: job.name.clone(),
             segment,
             message: e.to_string(),
         };
-        let mut dda = JobDda::new(job, unit, rate).map_err(|e| dda_error(e.segment, e.source))?;
+        let mut dda = PhasedDda::new(job, unit, rate, self.profile.dda_phases)
+            .map_err(|e| dda_error(e.segment, e.source))?;
         let start = dda.position();
         let load = MachineLoad::new(
             &self.geometry,

@@ -61,7 +61,8 @@ proptest! {
     })]
 
     /// Per axis, every lattice point is within half a unit of the ideal line at the same
-    /// parameter (m / 2^n after m clocks); the line takes exactly 2^n clocks and ends exactly.
+    /// parameter (m / M after m clocks, M the largest axis delta); the line takes exactly M
+    /// clocks, the dominant axis steps on every clock, and the line ends exactly.
     #[test]
     fn line_lattice_within_half_a_unit_and_exact_end(
         s in prop::array::uniform3(-20_000i32..20_000),
@@ -72,8 +73,13 @@ proptest! {
         let mut dda = Dda::new(&spec(Segment::Line { end: v(e) }, 4e5, 1e12), s, 1.0, 1e6).unwrap();
         let points = clock_positions(&mut dda);
         let ivp_max = d.iter().map(|x| x.unsigned_abs()).max().unwrap();
-        let clocks = 1u64 << bits(ivp_max);
+        let clocks = u64::from(ivp_max);
         prop_assert_eq!(points.len() as u64 - 1, clocks);
+        let dominant = (0..3).find(|&k| d[k].unsigned_abs() == ivp_max).unwrap();
+        for (m, p) in points.iter().enumerate() {
+            prop_assert_eq!(i64::from(p[dominant]) - i64::from(s[dominant]),
+                i64::from(d[dominant].signum()) * m as i64);
+        }
         for (m, p) in points.iter().enumerate() {
             for k in 0..3 {
                 let ideal = f64::from(s[k]) + f64::from(d[k]) * m as f64 / clocks as f64;

@@ -29,14 +29,15 @@ fn job(name: &str) -> Job {
 #[test]
 fn generated_tracking_code_is_fresh() {
     for p in [Profile::paper(), Profile::precision()] {
-        let text = interp::codegen::generate(&model(&p)).expect("codegen");
-        let path = root().join(interp::codegen::generated_path(&p));
-        let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            on_disk == text,
-            "{} is stale: run `cargo run -p interp -- codegen` and commit it",
-            path.display()
-        );
+        for (relative, text) in interp::codegen::generate(&model(&p)).expect("codegen") {
+            let path = root().join(relative);
+            let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
+            assert!(
+                on_disk == text,
+                "{} is stale: run `cargo run -p interp -- codegen` and commit it",
+                path.display()
+            );
+        }
     }
 }
 
@@ -146,6 +147,48 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
         "line bound {line} over the {period}-cycle iteration"
     );
     assert!(line * 10 <= 1000);
+}
+
+#[test]
+fn precision_lines_fit_fifty_cycles_measured_and_on_every_path() {
+    // The phased line loop (microcode/loop4.uasm): 100,000 iterations/s at 5 MHz leave 50 cycles.
+    let p = Profile::precision();
+    let period = u64::from(p.cycles_per_iteration());
+    assert_eq!(period, 50);
+    let mut worst_line = 0;
+    for name in ["diagonal-space-100", "edge-z-100"] {
+        let (model_run, machine, meter, _) = run(&p, name);
+        assert_eq!(compare(&model_run, &machine), None, "{name}");
+        let worst = *meter.iterations.iter().max().expect("iterations");
+        assert!(
+            worst < period,
+            "{name}: an iteration took {worst} of {period} cycles"
+        );
+        // One 0.05 mm increment at 500 mm/s is 10 iterations: 500 cycles at 5 MHz.
+        let per_increment = meter
+            .iterations
+            .windows(10)
+            .map(|w| w.iter().sum::<u64>())
+            .max()
+            .unwrap();
+        assert!(
+            per_increment <= 500,
+            "{name}: {per_increment} cycles for one increment"
+        );
+        worst_line = worst_line.max(worst);
+    }
+    let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+    let line = static_line_iteration_bound(&program)
+        .expect("bound")
+        .worst_cycles;
+    assert!(
+        line > worst_line,
+        "line bound {line} below the measured {worst_line}"
+    );
+    assert!(
+        line <= period,
+        "line bound {line} over the {period}-cycle iteration"
+    );
 }
 
 #[test]
@@ -262,8 +305,9 @@ fn lost_tracking_raises_the_fault_within_a_bounded_number_of_iterations() {
     assert_eq!(machine.outputs.last().map(|o| o.1), Some(0x102));
     assert_eq!(
         machine.strobes.len(),
-        fault_at,
-        "the machine stops stepping where the model faults"
+        fault_at + 1,
+        "the machine stops stepping after the iteration where the model faults (the checks run \
+         after the strobe)"
     );
     assert_eq!(compare(&model_run, &machine), None);
     // Bounded: the fault comes at most 2,000 iterations (0.2 s) after the measured path error

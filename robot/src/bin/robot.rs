@@ -9,20 +9,22 @@
 //! robot program [--profile ...] [--update-doc docs/algorithm.md]
 //! ```
 //!
-//! Without `--job` it runs the built-in default suite (plus `--random` lines). Every job is checked first at every
+//! Without `--job` it runs the built-in default suite (plus `--random` jobs: lines and arcs from
+//! `robot::random`, with a table per region after the summary). Every job is checked first at every
 //! profile and feed: a refused job prints its refusal, the others still run, and the exit status
 //! is 1. Files are written only when every job ran, each to a temporary file in its target
 //! directory that is renamed into place at the end.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use robot::dda::JobDda;
-use robot::job::{Job, SUITE_FEED_MM_S, default_suite};
+use robot::job::{Job, default_suite};
 use robot::kinematics::{Geometry, Limits};
 use robot::measure::{
-    JobReport, LostCriteria, Measurement, measure, path_error_svg, random_lines, report_header,
-    report_row, samples_csv,
+    JobReport, LostCriteria, Measurement, measure, path_error_svg, report_header, report_row,
+    samples_csv,
 };
 use robot::profile::{Profile, Theta1Choice};
+use robot::random::{RandomSpec, Region, random_jobs};
 use robot::track::program::{CycleEstimate, document_section, fences, replace_generated};
 use robot::track::{Form, Interpolator};
 use serde::Serialize;
@@ -90,13 +92,14 @@ struct ReportArgs {
     /// Job files (TOML, docs/jobs.md) to run instead of the default suite.
     #[arg(long = "job", value_name = "FILE.toml", num_args = 1..)]
     jobs: Vec<PathBuf>,
-    /// Add N random reachable 3-D lines at 500 mm/s (see `robot::measure::random_lines`).
+    /// Add N random reachable jobs (3-D lines and 2-D arcs across the working range, region by
+    /// region) at 500 mm/s (see `robot::random`); fewer if some region finds no job.
     #[arg(long, value_name = "N", default_value = "0")]
     random: usize,
-    /// Seed of the random lines.
+    /// Seed of the random jobs.
     #[arg(long, default_value = "1")]
     seed: u64,
-    /// Run only the random lines, not the default suite.
+    /// Run only the random jobs, not the default suite.
     #[arg(long)]
     random_only: bool,
     /// Factors applied to every segment's feed (one report per factor).
@@ -249,18 +252,23 @@ fn report(args: &ReportArgs) -> Result<bool, String> {
         jobs(&args.jobs)?
     };
     if args.random > 0 {
-        // Checked against the slowest profile, so that every profile runs the same lines.
+        // Checked at 500 mm/s against the slowest profile, so that every profile runs the same
+        // jobs; at a higher --feed-scale the checks below may refuse some.
         let rate = profiles
             .iter()
             .map(Profile::max_joint_rate_rad_s)
             .fold(f64::INFINITY, f64::min);
-        jobs.extend(random_lines(
-            args.random,
-            args.seed,
-            SUITE_FEED_MM_S,
-            &geometry,
-            rate,
-        ));
+        let spec = RandomSpec::new(args.random, args.seed, rate);
+        let random = random_jobs(&spec, &geometry);
+        if random.len() < args.random {
+            println!(
+                "random jobs: {} of {} found (some region found no job within {} draws)",
+                random.len(),
+                args.random,
+                spec.attempts_per_job
+            );
+        }
+        jobs.extend(random);
     }
     let forms = match args.form {
         FormArg::Float => vec![Form::Float],
@@ -319,7 +327,12 @@ fn report(args: &ReportArgs) -> Result<bool, String> {
                     continue;
                 }
                 let unit = interp.profile.dda_unit_mm();
-                if let Err(e) = JobDda::new(job, unit, interp.profile.iteration_rate_hz as f64) {
+                if let Err(e) = JobDda::with_phases(
+                    job,
+                    unit,
+                    f64::from(interp.profile.iteration_rate_hz),
+                    interp.profile.dda_phases,
+                ) {
                     if printed.insert((si, ji, interp.profile.name.clone())) {
                         println!(
                             "refused, profile {}, feed x{scale}: job `{}` segment {}: the DDA cannot run it: {}",
@@ -451,6 +464,7 @@ fn report(args: &ReportArgs) -> Result<bool, String> {
             s.lost
         );
     }
+    print_regions(&reports);
     if let Some(path) = &args.json {
         let out = JsonOut {
             cycles,
@@ -472,6 +486,58 @@ fn report(args: &ReportArgs) -> Result<bool, String> {
     }
     staged.commit()?;
     Ok(true)
+}
+
+/// Prints, for the random jobs among `reports`, the worst and median path error per profile,
+/// feed, theta1 choice, form and region (`robot::random::Region`), with the worst job.
+fn print_regions(reports: &[JobReport]) {
+    type Key<'a> = (&'a str, i64, &'a str, &'a str, usize);
+    let mut groups: BTreeMap<Key, Vec<&JobReport>> = BTreeMap::new();
+    for r in reports {
+        let Some(region) = Region::of_job_name(&r.job) else {
+            continue;
+        };
+        let k = Region::ALL.iter().position(|&x| x == region).unwrap_or(0);
+        let key = (
+            r.profile.as_str(),
+            -(r.feed_mm_s * 1000.0).round() as i64,
+            r.theta1.name(),
+            r.form.name(),
+            k,
+        );
+        groups.entry(key).or_default().push(r);
+    }
+    if groups.is_empty() {
+        return;
+    }
+    println!();
+    println!(
+        "{:<12} {:>6} {:<14} {:<6} {:<8} {:>5} {:>9} {:>9} {:>5}  worst job",
+        "profile", "feed", "theta1", "form", "region", "jobs", "max mm", "median mm", "lost"
+    );
+    for ((profile, feed, theta1, form, k), mut group) in groups {
+        group.sort_by(|a, b| a.path_error_max_mm.total_cmp(&b.path_error_max_mm));
+        let n = group.len();
+        let median = if n % 2 == 1 {
+            group[n / 2].path_error_max_mm
+        } else {
+            (group[n / 2 - 1].path_error_max_mm + group[n / 2].path_error_max_mm) / 2.0
+        };
+        let worst = group[n - 1];
+        println!(
+            "{:<12} {:>6.0} {:<14} {:<6} {:<8} {:>5} {:>9.4} {:>9.4} {:>5}  {}",
+            profile,
+            -feed as f64 / 1000.0,
+            theta1,
+            form,
+            Region::ALL[k].name(),
+            n,
+            worst.path_error_max_mm,
+            median,
+            group.iter().filter(|r| r.is_lost()).count(),
+            worst.job
+        );
+    }
 }
 
 /// Groups the reports by profile, feed, theta1 choice and form; the worst of each group.

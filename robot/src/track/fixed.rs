@@ -173,15 +173,17 @@ impl Tracker for FixedTracker<'_> {
             levers[d.joint] = lever;
             steps[d.joint] = -lever * err;
         }
-        // Lost tracking: the Z or the lateral error past its limit (checked by the microprogram
-        // right after each of those decisions; either way no step of this iteration is taken).
-        let (lz, llat) = self.lost;
-        let lost =
-            lz != 0 && (e[1].unsigned_abs() > lz as u32 || e[0].unsigned_abs() > llat as u32);
-        self.fault |= self.counters.limit() || lost;
+        // A joint past its limit holds this iteration's steps (the microprogram checks before
+        // any step). Lost tracking, the Z or the lateral error past its limit, is checked after
+        // the strobe (the microprogram's `lost_checks` after the body): this iteration's steps
+        // are out, the next ones are held.
+        self.fault |= self.counters.limit();
         if self.fault {
             steps = [0; 6];
         }
+        let (lz, llat) = self.lost;
+        self.fault |=
+            lz != 0 && (e[1].unsigned_abs() > lz as u32 || e[0].unsigned_abs() > llat as u32);
         let record = Record {
             iteration: self.iteration,
             segment: input.segment,
