@@ -19,6 +19,25 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The design-space report: each option combination's path accuracy (golden model, random
+    /// set and default suite) beside its microprogram's static cycles per iteration.
+    Design {
+        /// Workspace root (where microcode/ is).
+        #[arg(long, default_value = ".")]
+        root: String,
+        /// Random reachable jobs in the set (robot::random).
+        #[arg(long, default_value = "20")]
+        random: usize,
+        /// Seed of the random set.
+        #[arg(long, default_value = "1985")]
+        seed: u64,
+        /// Feeds of the random set, mm/s.
+        #[arg(long, value_delimiter = ',', default_value = "500,1000")]
+        feeds: Vec<f64>,
+        /// Write design.md (the table), design.json and design.svg (the chart) into DIR.
+        #[arg(short = 'o', long, value_name = "DIR")]
+        out: Option<String>,
+    },
     /// Run the default suite (or job files) on the emulated machine for each profile and report.
     Suite {
         /// Workspace root (where microcode/ is).
@@ -33,6 +52,12 @@ enum Command {
         /// Also write the report as JSON to this file.
         #[arg(long)]
         json: Option<String>,
+        /// Fixed-seed random reachable jobs (robot::random) added to the default suite.
+        #[arg(long, default_value = "20")]
+        random: usize,
+        /// Seed of the random jobs.
+        #[arg(long, default_value = "1985")]
+        seed: u64,
     },
     /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
     /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
@@ -186,8 +211,11 @@ fn main() -> ExitCode {
             profile,
             only,
             json,
+            random,
+            seed,
         } => {
             let mut jobs = robot::job::default_suite();
+            jobs.extend(interp::design::random_set(random, seed, 500.0));
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
             }
@@ -241,6 +269,49 @@ fn main() -> ExitCode {
             } else {
                 ExitCode::SUCCESS
             }
+        }
+        Command::Design {
+            root,
+            random,
+            seed,
+            feeds,
+            out,
+        } => {
+            let scratch = std::env::temp_dir().join(format!("interp-design-{}", std::process::id()));
+            let rows = interp::design::evaluate(Path::new(&root), &scratch, random, seed, &feeds);
+            let _ = std::fs::remove_dir_all(&scratch);
+            let rows = match rows {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let table = interp::design::table(&rows);
+            print!("{table}");
+            if let Some(dir) = out {
+                let dir = Path::new(&dir);
+                let svg = match interp::design::chart(&rows) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        eprintln!("error: chart: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                };
+                let json = serde_json::to_string_pretty(&rows).expect("rows serialize");
+                if let Err(e) = std::fs::create_dir_all(dir) {
+                    eprintln!("error: cannot create {}: {e}", dir.display());
+                    return ExitCode::FAILURE;
+                }
+                for (name, text) in [("design.md", &table), ("design.json", &json), ("design.svg", &svg)] {
+                    if let Err(e) = write_atomic(&dir.join(name), text) {
+                        eprintln!("error: cannot write {}: {e}", dir.join(name).display());
+                        return ExitCode::FAILURE;
+                    }
+                }
+                println!("wrote design.md, design.json, design.svg into {}", dir.display());
+            }
+            ExitCode::SUCCESS
         }
         Command::Codegen { root } => {
             for profile in [Profile::paper(), Profile::precision()] {

@@ -467,3 +467,43 @@ pub fn path_error_svg(title: &str, samples: &[Sample]) -> Result<String, PlotErr
     }
     Ok(svg)
 }
+
+/// A labelled scatter chart as an SVG document: one point `(label, x, y)` each.
+pub fn scatter_svg(
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    points: &[(String, f64, f64)],
+) -> Result<String, PlotError> {
+    use plotters::prelude::*;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 600)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| PlotError(e.to_string()))?;
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        let x_max = points.iter().map(|p| finite(p.1)).fold(1.0, f64::max) * 1.15;
+        let y_max = points.iter().map(|p| finite(p.2)).fold(1e-3, f64::max) * 1.15;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+            .map_err(|e| PlotError(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .draw()
+            .map_err(|e| PlotError(e.to_string()))?;
+        chart
+            .draw_series(points.iter().map(|(label, x, y)| {
+                EmptyElement::at((finite(*x), finite(*y)))
+                    + Circle::new((0, 0), 4, BLUE.filled())
+                    + Text::new(label.clone(), (6, -6), ("sans-serif", 11))
+            }))
+            .map_err(|e| PlotError(e.to_string()))?;
+        root.present().map_err(|e| PlotError(e.to_string()))?;
+    }
+    Ok(svg)
+}

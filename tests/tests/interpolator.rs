@@ -328,3 +328,57 @@ fn lost_tracking_raises_the_fault_within_a_bounded_number_of_iterations() {
     assert_eq!(result.fault, 0x102);
     assert!(!result.completed);
 }
+
+#[test]
+fn microprogram_matches_the_golden_model_on_random_reachable_jobs() {
+    // The fixed-seed random set of the design-space report (robot::random): a line and an arc,
+    // the shortest of their kind, on each profile's microprogram.
+    let set = interp::design::random_set(20, 1985, 500.0);
+    assert!(set.len() >= 20, "the random set has {} jobs", set.len());
+    let shortest = |arc: bool| {
+        set.iter()
+            .filter(|j| {
+                matches!(j.segments[0].kind, robot::job::Segment::Arc { .. }) == arc
+            })
+            .min_by(|a, b| a.length_mm().total_cmp(&b.length_mm()))
+            .expect("a job of the kind")
+            .clone()
+    };
+    for p in [Profile::paper(), Profile::precision()] {
+        let m = model(&p);
+        let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+        for j in [shortest(false), shortest(true)] {
+            let model_run = m.run(&j, Form::Fixed).expect("model");
+            let words = job_words(&j, &m, &program).expect("words");
+            let limit = (model_run.records.len() as u64 + 100) * 4 * 100 + 100_000;
+            let machine = run_words(&program, &m, words, limit, &mut ()).expect("machine");
+            assert_eq!(machine.stop, emu::StopReason::Halted, "{} {}", p.name, j.name);
+            assert_eq!(compare(&model_run, &machine), None, "{} {}", p.name, j.name);
+        }
+    }
+}
+
+#[test]
+fn the_design_space_builds_each_combination_into_the_real_microprogram() {
+    // The chosen combinations built in a scratch directory bound exactly as the committed
+    // programs do: the report's cycles are the product's.
+    let scratch = std::env::temp_dir().join(format!("design-test-{}", std::process::id()));
+    for (name, p) in interp::design::combinations()
+        .into_iter()
+        .filter(|(n, _)| n.contains("chosen"))
+    {
+        let built = interp::design::build(&root(), &scratch, &model(&p)).expect("builds");
+        let committed = Microprogram::assemble(&root(), &p.name).expect("assembles");
+        assert_eq!(
+            static_line_iteration_bound(&built).unwrap().worst_cycles,
+            static_line_iteration_bound(&committed).unwrap().worst_cycles,
+            "{name}"
+        );
+        assert_eq!(
+            static_iteration_bound(&built).unwrap().worst_cycles,
+            static_iteration_bound(&committed).unwrap().worst_cycles,
+            "{name}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+}

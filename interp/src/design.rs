@@ -1,0 +1,332 @@
+//! The design-space report (issue #7): for each combination of the interpolator's options, the
+//! path accuracy of the golden model (bit-exact to the microprogram) on a fixed-seed random set of
+//! reachable jobs (`robot::random`) and on the default suite, beside the static worst-case cycles
+//! of one iteration of the microprogram generated and assembled for that combination, and so the
+//! highest iteration rate at the clock.
+//!
+//! A combination is a [`Profile`] (the built-in paper or precision profile with fields changed).
+//! Its microprogram is built in a scratch directory from the committed `microcode/` sources: the
+//! tracking body and checks are generated for it (`crate::codegen`), the line loop is `loop1` or
+//! `loop4` by its `dda_phases`, and `bound` bounds it. Nothing is hard-coded: every figure comes
+//! from a run.
+
+use crate::harness::{Microprogram, static_iteration_bound, static_line_iteration_bound};
+use robot::job::{Job, default_suite};
+use robot::kinematics::Geometry;
+use robot::measure::{LostCriteria, measure};
+use robot::profile::{Profile, Theta1Choice, Theta2Lever};
+use robot::random::{RandomSpec, random_jobs};
+use robot::track::{Form, Interpolator};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One combination's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// The combination's name.
+    pub name: String,
+    /// What it changes from its base profile.
+    pub options: String,
+    /// The feed the random set ran at, mm/s.
+    pub feed_mm_s: f64,
+    /// Random jobs run (the others are refused at this feed by the DDA or fault).
+    pub random_jobs: usize,
+    /// Random jobs refused or failed.
+    pub random_refused: usize,
+    /// Worst path error over the random set, mm.
+    pub random_worst_mm: f64,
+    /// Median of the per-job worst path errors over the random set, mm.
+    pub random_median_mm: f64,
+    /// Worst path error over the default suite (at its own feeds), mm.
+    pub suite_worst_mm: f64,
+    /// Median of the per-job worst path errors over the default suite, mm.
+    pub suite_median_mm: f64,
+    /// Worst orientation error over both sets, degrees.
+    pub orientation_worst_deg: f64,
+    /// Jobs that lost tracking.
+    pub lost: usize,
+    /// Static worst-case cycles of one iteration of a line segment.
+    pub static_line_cycles: u64,
+    /// Static worst-case cycles of one iteration, every path (arcs included).
+    pub static_all_cycles: u64,
+    /// The highest iteration rate at the clock, from the line bound, Hz.
+    pub max_rate_hz: f64,
+    /// Iterations per output unit at that rate and 500 mm/s.
+    pub iterations_per_unit_50: f64,
+    /// Iterations per output unit at that rate and 1000 mm/s.
+    pub iterations_per_unit_100: f64,
+    /// The profile's own cycles per iteration.
+    pub period_cycles: u32,
+}
+
+/// The combinations worth keeping, per base profile.
+pub fn combinations() -> Vec<(String, Profile)> {
+    let mut out = Vec::new();
+    let paper = Profile::paper();
+    let precision = Profile::precision();
+    let with = |base: &Profile, what: &str, f: &dyn Fn(&mut Profile)| {
+        let mut p = base.clone();
+        f(&mut p);
+        (what.to_string(), p)
+    };
+    out.push(with(&paper, "paper (chosen)", &|_| {}));
+    out.push(with(&paper, "paper, no dead band", &|p| {
+        p.dead_band.position_mm = 0.0
+    }));
+    out.push(with(&paper, "paper, unit DDA (no fraction bits)", &|p| {
+        p.dda_fraction_bits = 0
+    }));
+    out.push(with(&paper, "paper, constant theta2 lever", &|p| {
+        p.theta2_lever = Theta2Lever::Constant
+    }));
+    out.push(with(&paper, "paper, theta1 per segment (the paper's rule)", &|p| {
+        p.theta1_choice = Theta1Choice::PerSegment
+    }));
+    out.push(with(&precision, "precision (chosen)", &|_| {}));
+    out.push(with(&precision, "precision, no dead band", &|p| {
+        p.dead_band.position_mm = 0.0
+    }));
+    out.push(with(&precision, "precision, unit DDA (no fraction bits)", &|p| {
+        p.dda_fraction_bits = 0
+    }));
+    out.push(with(&precision, "precision, ZAM theta2 lever", &|p| {
+        p.theta2_lever = Theta2Lever::Zam
+    }));
+    out.push(with(&precision, "precision, whole-clock DDA (1 phase)", &|p| {
+        p.dda_phases = 1
+    }));
+    out
+}
+
+/// Builds the combination's microprogram in `scratch` from the sources under `root/microcode`
+/// and returns it.
+pub fn build(root: &Path, scratch: &Path, model: &Interpolator) -> Result<Microprogram, String> {
+    let src = root.join("microcode");
+    let dst = scratch.join("microcode");
+    std::fs::create_dir_all(dst.join("generated")).map_err(|e| e.to_string())?;
+    for f in ["interp.uasm", "regs.uasm", "loop1.uasm", "loop4.uasm"] {
+        std::fs::copy(src.join(f), dst.join(f)).map_err(|e| format!("{f}: {e}"))?;
+    }
+    let mut profile = model.profile.clone();
+    profile.name = "design".into();
+    let mut m = model.clone();
+    m.profile = profile.clone();
+    for (relative, text) in crate::codegen::generate(&m).map_err(|e| e.to_string())? {
+        std::fs::write(scratch.join(relative), text).map_err(|e| e.to_string())?;
+    }
+    let line_loop = if profile.dda_phases == 4 {
+        "loop4"
+    } else {
+        "loop1"
+    };
+    let top = format!(
+        "; a design-space combination\n.include \"generated/checks_design.uasm\"\n\
+         .include \"interp.uasm\"\n.include \"{line_loop}.uasm\"\n.equ line_loop, {line_loop}\n\
+         .include \"generated/track_design.uasm\"\n"
+    );
+    std::fs::write(dst.join("design.uasm"), top).map_err(|e| e.to_string())?;
+    Microprogram::assemble(scratch, "design").map_err(|e| e.to_string())
+}
+
+/// Runs the jobs in the fixed-point model: (per-job worst path errors, worst orientation error,
+/// jobs refused or failed, jobs lost).
+fn accuracy(model: &Interpolator, jobs: &[Job]) -> (Vec<f64>, f64, usize, usize) {
+    let geometry = Geometry::PAPER;
+    let rate = model.profile.max_joint_rate_rad_s();
+    let results: Vec<Option<(f64, f64, bool)>> = std::thread::scope(|s| {
+        let chunks: Vec<&[Job]> = jobs.chunks(jobs.len().div_ceil(2).max(1)).collect();
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|chunk| {
+                s.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|job| {
+                            job.check_job(&geometry, &robot::kinematics::Limits::PAPER, rate)
+                                .ok()?;
+                            let run = model.run(job, Form::Fixed).ok()?;
+                            let m = measure(&run, job, &geometry, &LostCriteria::default());
+                            Some((
+                                m.report.path_error_max_mm,
+                                m.report.orientation_error_max_deg,
+                                m.report.lost.is_some(),
+                            ))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("worker"))
+            .collect()
+    });
+    let mut worst = Vec::new();
+    let mut orient: f64 = 0.0;
+    let mut refused = 0;
+    let mut lost = 0;
+    for r in results {
+        match r {
+            Some((e, o, l)) => {
+                worst.push(e);
+                orient = orient.max(o);
+                lost += usize::from(l);
+            }
+            None => refused += 1,
+        }
+    }
+    (worst, orient, refused, lost)
+}
+
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+/// The random set the report (and the tests) use: `count` jobs of `seed` at `feed_mm_s`, checked
+/// at the slower of the two built-in profiles' joint rates.
+pub fn random_set(count: usize, seed: u64, feed_mm_s: f64) -> Vec<Job> {
+    let rate = Profile::paper()
+        .max_joint_rate_rad_s()
+        .min(Profile::precision().max_joint_rate_rad_s());
+    let mut spec = RandomSpec::new(count, seed, rate);
+    spec.feed_mm_s = feed_mm_s;
+    random_jobs(&spec, &Geometry::PAPER)
+}
+
+/// Evaluates every combination at each of `feeds` (mm/s; the random set is drawn at 500 mm/s
+/// and scaled). `scratch` is a directory for the generated microprograms.
+pub fn evaluate(
+    root: &Path,
+    scratch: &Path,
+    count: usize,
+    seed: u64,
+    feeds: &[f64],
+) -> Result<Vec<Row>, String> {
+    let suite = default_suite();
+    let base = random_set(count, seed, 500.0);
+    let mut rows = Vec::new();
+    for (name, profile) in combinations() {
+        let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
+        let program = build(root, scratch, &model)?;
+        let line = static_line_iteration_bound(&program)?.worst_cycles;
+        let all = static_iteration_bound(&program)?.worst_cycles;
+        let (suite_err, suite_orient, _, suite_lost) = accuracy(&model, &suite);
+        for &feed in feeds {
+            let jobs: Vec<Job> = base
+                .iter()
+                .map(|j| {
+                    let mut j = j.clone();
+                    for s in &mut j.segments {
+                        s.feed_mm_s = feed;
+                    }
+                    j
+                })
+                .collect();
+            let (err, orient, refused, lost) = accuracy(&model, &jobs);
+            let max_rate = f64::from(profile.clock_hz) / line as f64;
+            rows.push(Row {
+                name: name.clone(),
+                options: options_text(&profile),
+                feed_mm_s: feed,
+                random_jobs: err.len(),
+                random_refused: refused,
+                random_worst_mm: err.iter().copied().fold(0.0, f64::max),
+                random_median_mm: median(&err),
+                suite_worst_mm: suite_err.iter().copied().fold(0.0, f64::max),
+                suite_median_mm: median(&suite_err),
+                orientation_worst_deg: orient.max(suite_orient),
+                lost: lost + suite_lost,
+                static_line_cycles: line,
+                static_all_cycles: all,
+                max_rate_hz: max_rate,
+                iterations_per_unit_50: max_rate * profile.unit_mm / 500.0,
+                iterations_per_unit_100: max_rate * profile.unit_mm / 1000.0,
+                period_cycles: profile.cycles_per_iteration(),
+            });
+        }
+    }
+    Ok(rows)
+}
+
+fn options_text(p: &Profile) -> String {
+    format!(
+        "unit {} mm, dtheta {:.5} deg, DDA 1/{} unit, {} phase(s), band {} mm, theta1 {}, theta2 {:?}",
+        p.unit_mm,
+        p.dtheta_rad().to_degrees(),
+        1u32 << p.dda_fraction_bits,
+        p.dda_phases,
+        p.dead_band.position_mm,
+        p.theta1_choice.name(),
+        p.theta2_lever
+    )
+}
+
+/// The report as a Markdown table.
+pub fn table(rows: &[Row]) -> String {
+    let mut out = String::new();
+    writeln!(
+        out,
+        "| combination | feed mm/s | random jobs (refused) | random worst / median mm | suite worst / median mm | orient deg | lost | static cycles lines / all (period) | max rate at 5 MHz | it/unit at 50 / 100 cm/s |"
+    )
+    .unwrap();
+    writeln!(out, "|---|---|---|---|---|---|---|---|---|---|").unwrap();
+    for r in rows {
+        writeln!(
+            out,
+            "| {} | {:.0} | {} ({}) | {:.4} / {:.4} | {:.4} / {:.4} | {:.4} | {} | {} / {} ({}) | {:.0} Hz | {:.1} / {:.1} |",
+            r.name,
+            r.feed_mm_s,
+            r.random_jobs,
+            r.random_refused,
+            r.random_worst_mm,
+            r.random_median_mm,
+            r.suite_worst_mm,
+            r.suite_median_mm,
+            r.orientation_worst_deg,
+            r.lost,
+            r.static_line_cycles,
+            r.static_all_cycles,
+            r.period_cycles,
+            r.max_rate_hz,
+            r.iterations_per_unit_50,
+            r.iterations_per_unit_100,
+        )
+        .unwrap();
+    }
+    let mut named = std::collections::BTreeSet::new();
+    for r in rows.iter().filter(|r| r.name.contains("chosen")) {
+        if named.insert(r.name.clone()) {
+            writeln!(out).unwrap();
+            writeln!(out, "{}: {}", r.name, r.options).unwrap();
+        }
+    }
+    out
+}
+
+/// Accuracy against microcycles as an SVG chart: one point per combination and feed (the worst
+/// path error on the random set against the static line-iteration cycles).
+pub fn chart(rows: &[Row]) -> Result<String, String> {
+    let points: Vec<(String, f64, f64)> = rows
+        .iter()
+        .map(|r| {
+            (
+                format!("{} @{:.0}", r.name, r.feed_mm_s),
+                r.static_line_cycles as f64,
+                r.random_worst_mm,
+            )
+        })
+        .collect();
+    robot::measure::scatter_svg(
+        "design space: worst path error on the random set vs static cycles per iteration",
+        "static worst-case cycles of a line iteration",
+        "worst path error, mm",
+        &points,
+    )
+    .map_err(|e| e.to_string())
+}
