@@ -80,22 +80,28 @@ pub fn combinations() -> Vec<(String, Profile)> {
     out.push(with(&paper, "paper, constant theta2 lever", &|p| {
         p.theta2_lever = Theta2Lever::Constant
     }));
-    out.push(with(&paper, "paper, theta1 per segment (the paper's rule)", &|p| {
-        p.theta1_choice = Theta1Choice::PerSegment
-    }));
+    out.push(with(
+        &paper,
+        "paper, theta1 per segment (the paper's rule)",
+        &|p| p.theta1_choice = Theta1Choice::PerSegment,
+    ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
         p.dead_band.position_mm = 0.0
     }));
-    out.push(with(&precision, "precision, unit DDA (no fraction bits)", &|p| {
-        p.dda_fraction_bits = 0
-    }));
+    out.push(with(
+        &precision,
+        "precision, unit DDA (no fraction bits)",
+        &|p| p.dda_fraction_bits = 0,
+    ));
     out.push(with(&precision, "precision, ZAM theta2 lever", &|p| {
         p.theta2_lever = Theta2Lever::Zam
     }));
-    out.push(with(&precision, "precision, whole-clock DDA (1 phase)", &|p| {
-        p.dda_phases = 1
-    }));
+    out.push(with(
+        &precision,
+        "precision, whole-clock DDA (1 phase)",
+        &|p| p.dda_phases = 1,
+    ));
     out
 }
 

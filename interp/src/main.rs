@@ -277,7 +277,8 @@ fn main() -> ExitCode {
             feeds,
             out,
         } => {
-            let scratch = std::env::temp_dir().join(format!("interp-design-{}", std::process::id()));
+            let scratch =
+                std::env::temp_dir().join(format!("interp-design-{}", std::process::id()));
             let rows = interp::design::evaluate(Path::new(&root), &scratch, random, seed, &feeds);
             let _ = std::fs::remove_dir_all(&scratch);
             let rows = match rows {
@@ -303,13 +304,20 @@ fn main() -> ExitCode {
                     eprintln!("error: cannot create {}: {e}", dir.display());
                     return ExitCode::FAILURE;
                 }
-                for (name, text) in [("design.md", &table), ("design.json", &json), ("design.svg", &svg)] {
+                for (name, text) in [
+                    ("design.md", &table),
+                    ("design.json", &json),
+                    ("design.svg", &svg),
+                ] {
                     if let Err(e) = write_atomic(&dir.join(name), text) {
                         eprintln!("error: cannot write {}: {e}", dir.join(name).display());
                         return ExitCode::FAILURE;
                     }
                 }
-                println!("wrote design.md, design.json, design.svg into {}", dir.display());
+                println!(
+                    "wrote design.md, design.json, design.svg into {}",
+                    dir.display()
+                );
             }
             ExitCode::SUCCESS
         }

@@ -337,9 +337,7 @@ fn microprogram_matches_the_golden_model_on_random_reachable_jobs() {
     assert!(set.len() >= 20, "the random set has {} jobs", set.len());
     let shortest = |arc: bool| {
         set.iter()
-            .filter(|j| {
-                matches!(j.segments[0].kind, robot::job::Segment::Arc { .. }) == arc
-            })
+            .filter(|j| matches!(j.segments[0].kind, robot::job::Segment::Arc { .. }) == arc)
             .min_by(|a, b| a.length_mm().total_cmp(&b.length_mm()))
             .expect("a job of the kind")
             .clone()
@@ -352,7 +350,13 @@ fn microprogram_matches_the_golden_model_on_random_reachable_jobs() {
             let words = job_words(&j, &m, &program).expect("words");
             let limit = (model_run.records.len() as u64 + 100) * 4 * 100 + 100_000;
             let machine = run_words(&program, &m, words, limit, &mut ()).expect("machine");
-            assert_eq!(machine.stop, emu::StopReason::Halted, "{} {}", p.name, j.name);
+            assert_eq!(
+                machine.stop,
+                emu::StopReason::Halted,
+                "{} {}",
+                p.name,
+                j.name
+            );
             assert_eq!(compare(&model_run, &machine), None, "{} {}", p.name, j.name);
         }
     }
@@ -371,7 +375,9 @@ fn the_design_space_builds_each_combination_into_the_real_microprogram() {
         let committed = Microprogram::assemble(&root(), &p.name).expect("assembles");
         assert_eq!(
             static_line_iteration_bound(&built).unwrap().worst_cycles,
-            static_line_iteration_bound(&committed).unwrap().worst_cycles,
+            static_line_iteration_bound(&committed)
+                .unwrap()
+                .worst_cycles,
             "{name}"
         );
         assert_eq!(
