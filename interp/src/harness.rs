@@ -439,7 +439,9 @@ fn segment_waits(program: &Microprogram) -> Result<Vec<u16>, String> {
 }
 
 /// The static worst case of one iteration of a segment, over every wait word of the segment
-/// loops and every path from it (see [`iteration_bound`]).
+/// loops and every path from it: cycles from the wait word (its one cycle of leaving the wait
+/// counted) until the next wait word, a segment load (`next_seg`) or a fault, through the DDA,
+/// the ramp and both tracking bodies (the Am2910 register holding `track_y`).
 pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
     iteration_bound(program, &segment_waits(program)?, &[])
 }
