@@ -40,6 +40,12 @@ pub enum CodegenError {
         /// The joint (1-based).
         joint: usize,
     },
+    /// A half-step band whose lever is not a sum of added table terms.
+    #[error("theta{joint}: a half-step band needs a lever sum of added table terms")]
+    HalfStep {
+        /// The joint (1-based).
+        joint: usize,
+    },
     /// A dead band that no immediate can hold.
     #[error("theta{joint}: dead band {band} fits neither a 16-bit immediate nor imm << 16")]
     Band {
@@ -134,6 +140,9 @@ fn decision_ops(
         Lever::Plus => " lev=POS".to_string(),
         Lever::Minus => " lev=NEG".to_string(),
     };
+    if d.band_from_lever {
+        return half_step_ops(d, keep, ops);
+    }
     let n = d.terms.len();
     for (i, t) in d.terms.iter().enumerate() {
         let first = (i == 0).then_some(d.start);
@@ -190,6 +199,60 @@ fn decision_ops(
     Ok(())
 }
 
+/// A decision whose band is its lever sum (theta2's half-step band): the lever terms first,
+/// summed in the Am2901's Q register (the last one latches the lever sign), then E (its last
+/// term written to the kept register, or ACC), then `E - Q > 0 ?` and `E + Q < 0 ?`.
+fn half_step_ops(d: &Decision, keep: Option<&str>, ops: &mut Vec<Op>) -> Result<(), CodegenError> {
+    let j = d.joint + 1;
+    let stj = format!("stj=J{j}");
+    let Lever::Sum { name, terms } = &d.lever else {
+        return Err(CodegenError::HalfStep { joint: j });
+    };
+    for (i, t) in terms.iter().enumerate() {
+        let mut fields = if i == 0 {
+            "dsrc=TAB src=DZ alu=ADD dst=QREG".to_string()
+        } else {
+            "dsrc=TAB src=DQ alu=ADD dst=QREG".to_string()
+        };
+        if t.subtract {
+            return Err(CodegenError::HalfStep { joint: j });
+        }
+        if i + 1 == terms.len() {
+            write!(fields, " {stj} lev=FSIGN").unwrap();
+        }
+        ops.push(Op {
+            fields,
+            term: Some(*t),
+            comment: format!("theta{j} lever and band {name}: Q += {t}"),
+        });
+    }
+    let e = keep.unwrap_or("ACC");
+    let n = d.terms.len();
+    for (i, t) in d.terms.iter().enumerate() {
+        let first = (i == 0).then_some(d.start);
+        let mut fields = term_fields(first, t, d.joint)?;
+        if i + 1 == n {
+            fields = fields.replace("b=ACC", &format!("b={e}"));
+        }
+        ops.push(Op {
+            fields,
+            term: Some(*t),
+            comment: format!("theta{j} E: {t}"),
+        });
+    }
+    ops.push(Op {
+        fields: format!("src=AQ a={e} alu=SUBS cin=ONE dst=NOP {stj} stm=EHI"),
+        term: None,
+        comment: format!("theta{j}: E - Q > 0 ? (Q: half a step's change of E)"),
+    });
+    ops.push(Op {
+        fields: format!("src=AQ a={e} alu=ADD dst=NOP {stj} stm=ELO"),
+        term: None,
+        comment: format!("theta{j}: E + Q < 0 ?"),
+    });
+    Ok(())
+}
+
 /// The register that keeps a decision's error for the lost-tracking check: `EZ` for theta2
 /// (the Z test), `EL` for theta1 (the lateral test), none when the profile checks nothing.
 fn kept_register(joint: usize, profile: &Profile) -> Option<&'static str> {
@@ -215,7 +278,12 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
         ) else {
             continue;
         };
-        let band = profile.dead_band.lsb(d.band, profile);
+        // The kept value is E less the constant band, or E itself with a half-step band.
+        let band = if d.band_from_lever {
+            0
+        } else {
+            profile.dead_band.lsb(d.band, profile)
+        };
         let j = d.joint + 1;
         let hi = immediate(limit - band, d.joint)?;
         let lo = immediate(limit + band, d.joint)?;

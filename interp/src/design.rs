@@ -14,7 +14,7 @@ use crate::harness::{Microprogram, static_iteration_bound, static_line_iteration
 use robot::job::{Job, default_suite};
 use robot::kinematics::Geometry;
 use robot::measure::{LostCriteria, measure};
-use robot::profile::{Profile, Theta1Choice, Theta2Lever};
+use robot::profile::{Profile, Theta1Choice, Theta2Band, Theta2Lever};
 use robot::random::{RandomSpec, random_jobs};
 use robot::track::{Form, Interpolator};
 use serde::Serialize;
@@ -77,13 +77,23 @@ pub fn combinations() -> Vec<(String, Profile)> {
     out.push(with(&paper, "paper, unit DDA (no fraction bits)", &|p| {
         p.dda_fraction_bits = 0
     }));
-    out.push(with(&paper, "paper, constant theta2 lever", &|p| {
-        p.theta2_lever = Theta2Lever::Constant
-    }));
+    out.push(with(
+        &paper,
+        "paper, constant theta2 lever and band",
+        &|p| {
+            p.theta2_lever = Theta2Lever::Constant;
+            p.theta2_band = Theta2Band::Constant;
+        },
+    ));
     out.push(with(
         &paper,
         "paper, theta1 per segment (the paper's rule)",
         &|p| p.theta1_choice = Theta1Choice::PerSegment,
+    ));
+    out.push(with(
+        &paper,
+        "paper, constant theta2 band (0.04 mm)",
+        &|p| p.theta2_band = Theta2Band::Constant,
     ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
@@ -97,6 +107,14 @@ pub fn combinations() -> Vec<(String, Profile)> {
     out.push(with(&precision, "precision, ZAM theta2 lever", &|p| {
         p.theta2_lever = Theta2Lever::Zam
     }));
+    out.push(with(
+        &precision,
+        "precision, theta2 half-step band (ZAM lever)",
+        &|p| {
+            p.theta2_lever = Theta2Lever::Zam;
+            p.theta2_band = Theta2Band::HalfStep;
+        },
+    ));
     out.push(with(
         &precision,
         "precision, whole-clock DDA (1 phase)",
@@ -262,14 +280,15 @@ pub fn evaluate(
 
 fn options_text(p: &Profile) -> String {
     format!(
-        "unit {} mm, dtheta {:.5} deg, DDA 1/{} unit, {} phase(s), band {} mm, theta1 {}, theta2 {:?}",
+        "unit {} mm, dtheta {:.5} deg, DDA 1/{} unit, {} phase(s), band {} mm, theta1 {}, theta2 {:?} lever, {:?} band",
         p.unit_mm,
         p.dtheta_rad().to_degrees(),
         1u32 << p.dda_fraction_bits,
         p.dda_phases,
         p.dead_band.position_mm,
         p.theta1_choice.name(),
-        p.theta2_lever
+        p.theta2_lever,
+        p.theta2_band
     )
 }
 

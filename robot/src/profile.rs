@@ -70,6 +70,20 @@ pub enum Theta2Lever {
     Constant,
 }
 
+/// The band of the theta2 (Z) decision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Theta2Band {
+    /// The profile's constant `dead_band.position_mm`.
+    #[default]
+    Constant,
+    /// Step only when the step reduces the Z error: `|E| > r dtheta / 2`, half of what one step
+    /// moves Z (`dZ/dtheta2 = r`). The band is the lever sum `ZAM` itself, read from tables
+    /// scaled by `dtheta / 2` (H1..H3), so it costs nothing over the ZAM lever: the lever words
+    /// accumulate in the Am2901's Q register and the band words compare E with Q.
+    HalfStep,
+}
+
 /// Dead bands of the step former: a joint holds while `|E| <= band` (in the decision's own word).
 ///
 /// A zero band costs nothing (the step former takes the sign of E, 0 only when E = 0); a non-zero
@@ -144,6 +158,9 @@ pub struct Profile {
     /// Where theta2 takes its lever.
     #[serde(default)]
     pub theta2_lever: Theta2Lever,
+    /// The band of theta2's decision (`HalfStep` takes the ZAM lever).
+    #[serde(default)]
+    pub theta2_band: Theta2Band,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
     /// runs the ramp and the accumulator, iterations 1, 2, 3 each step one line axis (x, y, z)
@@ -194,10 +211,12 @@ pub enum ProfileError {
 impl Profile {
     /// The paper's machine: 0.1 mm unit, 60,000 counts per turn (0.006°), 50,000 iterations/s
     /// (100 cycles at 5 MHz, 10 iterations per 0.1 mm at 500 mm/s), theta1 chosen per iteration,
-    /// a quarter-unit DDA reference (0.025 mm) and a 0.04 mm dead band on the position tests
-    /// (about half the tip motion of one joint step: it stops the joints' ±1 limit cycle). The
-    /// quarter-unit DDA clocks at most once an iteration, which caps the feed at 625 to about
-    /// 2,000 mm/s depending on the segment (`robot::dda`).
+    /// a quarter-unit DDA reference (0.025 mm), a 0.04 mm dead band on the lateral test (about
+    /// half the tip motion of one joint step: it stops the joints' ±1 limit cycle) and on theta2
+    /// the half-step band (theta2 steps only when that reduces the Z error; free beside the ZAM
+    /// lever: `interp design` measures the choice). The quarter-unit DDA clocks at most once an
+    /// iteration, which caps the feed at 1,250 mm/s or more on a line and at 625 to 1,250 mm/s on
+    /// an arc, depending on the segment (`robot::dda`).
     pub fn paper() -> Profile {
         Profile {
             name: "paper".into(),
@@ -214,6 +233,7 @@ impl Profile {
             },
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Zam,
+            theta2_band: Theta2Band::HalfStep,
             dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
@@ -240,6 +260,7 @@ impl Profile {
             },
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Constant,
+            theta2_band: Theta2Band::Constant,
             dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),
@@ -337,6 +358,13 @@ impl Profile {
                 "iteration_rate_hz",
                 self.iteration_rate_hz.to_string(),
                 "must be positive and at most clock_hz",
+            ));
+        }
+        if self.theta2_band == Theta2Band::HalfStep && self.theta2_lever != Theta2Lever::Zam {
+            return Err(field(
+                "theta2_band",
+                "half-step".into(),
+                "needs theta2_lever = \"zam\" (the band is the lever sum)",
             ));
         }
         if !matches!(self.dda_phases, 1 | 4) {

@@ -48,11 +48,18 @@ pub enum TableId {
     U2,
     /// Four times the unit sine, `2^(K+2)`.
     U4,
+    /// `(a1 dtheta / 2) sin`, fine position units: half the tool point's move per theta2 step,
+    /// a1's part (the half-step band of theta2, `Theta2Band::HalfStep`).
+    H1,
+    /// `(a2 dtheta / 2) sin`, fine position units.
+    H2,
+    /// `(a3 dtheta / 2) sin`, fine position units.
+    H3,
 }
 
 impl TableId {
     /// Every table, in slot order.
-    pub const ALL: [TableId; 9] = [
+    pub const ALL: [TableId; 12] = [
         TableId::A1,
         TableId::A2,
         TableId::A3,
@@ -62,6 +69,9 @@ impl TableId {
         TableId::U,
         TableId::U2,
         TableId::U4,
+        TableId::H1,
+        TableId::H2,
+        TableId::H3,
     ];
 
     /// The PROM slot (the microword's `tab` value, 1..=15).
@@ -81,6 +91,9 @@ impl TableId {
             TableId::U => "U",
             TableId::U2 => "U2",
             TableId::U4 => "U4",
+            TableId::H1 => "H1",
+            TableId::H2 => "H2",
+            TableId::H3 => "H3",
         }
     }
 }
@@ -212,6 +225,17 @@ impl Tables {
                 TableId::U => (k, format!("1 in 2^-{}", profile.orientation_bits)),
                 TableId::U2 => (2.0 * k, format!("2 in 2^-{}", profile.orientation_bits)),
                 TableId::U4 => (4.0 * k, format!("4 in 2^-{}", profile.orientation_bits)),
+                TableId::H1 | TableId::H2 | TableId::H3 => {
+                    let (name, a) = match id {
+                        TableId::H1 => ("a1", a1),
+                        TableId::H2 => ("a2", a2),
+                        _ => ("a3", a3),
+                    };
+                    (
+                        a * profile.dtheta_rad() / 2.0 * fine,
+                        format!("{name} dtheta / 2 in {} mm", profile.fine_unit_mm()),
+                    )
+                }
             };
             if scale.is_nan() || scale.abs() > MAX_SCALE {
                 return Err(TableError::TooLarge {

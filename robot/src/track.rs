@@ -429,7 +429,7 @@ impl Interpolator {
     pub fn new(geometry: Geometry, profile: &Profile) -> Result<Interpolator, TrackError> {
         profile.validate()?;
         let tables = Tables::build(&geometry, profile)?;
-        let program = IterationProgram::new(&tables, profile.theta2_lever);
+        let program = IterationProgram::new(&tables, profile.theta2_lever, profile.theta2_band);
         Ok(Interpolator {
             geometry,
             profile: profile.clone(),

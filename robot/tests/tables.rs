@@ -64,10 +64,15 @@ fn quarter_turn_reads_the_cosine_and_the_images_are_symmetric() {
 fn slots_names_and_scales() {
     let (profile, tables) = &both()[0];
     let slots: Vec<u8> = tables.iter().map(|t| t.slot).collect();
-    assert_eq!(slots, (1..=9).collect::<Vec<u8>>());
+    assert_eq!(slots, (1..=12).collect::<Vec<u8>>());
     let fine = 1.0 / profile.fine_unit_mm();
     assert_eq!(tables.table(TableId::A1).scale, 500.0 * fine);
     assert_eq!(tables.table(TableId::A3).name, "A3");
+    // Half a theta2 step's tool-point move, a1's part: 500 mm * dtheta / 2, fine units.
+    assert_eq!(
+        tables.table(TableId::H1).scale,
+        500.0 * profile.dtheta_rad() / 2.0 * fine
+    );
     assert_eq!(
         tables.table(TableId::U2).scale,
         2.0 * profile.orientation_scale()
@@ -159,18 +164,26 @@ fn index_adder_wraps_modulo_n() {
 
 #[test]
 fn the_paper_images_are_stable() {
-    // FNV-1a over every word of every table: the PROM images must not change silently.
+    // FNV-1a over every word of the tables: the PROM images must not change silently. The
+    // half-step tables (H1..H3, slots 10..12) came later and have their own hash.
     let (_, tables) = &both()[0];
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    for t in tables.iter() {
-        for w in &t.words {
-            for b in w.to_le_bytes() {
-                hash ^= b as u64;
-                hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    let fnv = |ids: &[TableId]| {
+        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+        for &id in ids {
+            for w in &tables.table(id).words {
+                for b in w.to_le_bytes() {
+                    hash ^= b as u64;
+                    hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+                }
             }
         }
-    }
-    assert_eq!(hash, GOLDEN_PAPER_HASH, "{hash:#x}");
+        hash
+    };
+    let first = fnv(&TableId::ALL[..9]);
+    assert_eq!(first, GOLDEN_PAPER_HASH, "{first:#x}");
+    let half_step = fnv(&[TableId::H1, TableId::H2, TableId::H3]);
+    assert_eq!(half_step, GOLDEN_PAPER_HALF_STEP_HASH, "{half_step:#x}");
 }
 
 const GOLDEN_PAPER_HASH: u64 = 0xc929_cfd3_4010_2498;
+const GOLDEN_PAPER_HALF_STEP_HASH: u64 = 0x7865_4d6d_9675_0b00;

@@ -38,7 +38,7 @@ impl Bench {
     fn new(profile: Profile) -> Bench {
         let geometry = Geometry::PAPER;
         let tables = Tables::build(&geometry, &profile).unwrap();
-        let program = IterationProgram::new(&tables, profile.theta2_lever);
+        let program = IterationProgram::new(&tables, profile.theta2_lever, profile.theta2_band);
         Bench {
             geometry,
             profile,
@@ -119,8 +119,9 @@ fn step_former_signs_and_dead_band() {
     assert_eq!(fixed_error_sign(-11, 10), -1);
     // E - D and E + D wrap like the datapath: E must stay D inside 31 bits (HCR and the position
     // errors are many orders smaller), or the band test reads the wrapped sign.
-    assert_eq!(fixed_error_sign(i32::MAX - 5, 10), 1);
-    assert_eq!(fixed_error_sign(i32::MIN + 5, 10), 1);
+    // On a wrapped E both tests can pass: the ELO word comes second and its -1 stands.
+    assert_eq!(fixed_error_sign(i32::MAX - 5, 10), -1);
+    assert_eq!(fixed_error_sign(i32::MIN + 5, 10), -1);
     assert_eq!(fixed_error_sign(i32::MIN + 5, 0), -1);
     assert_eq!(float_error_sign(0.4, 0.5), 0);
     assert_eq!(float_error_sign(-0.6, 0.5), -1);
@@ -277,6 +278,7 @@ fn at_rest_on_the_reference_with_a_dead_band_every_joint_holds() {
     // With the arm on a reference point and bands wider than the rounding of the start pose, no
     // joint moves.
     let mut profile = Profile::paper();
+    profile.theta2_band = robot::profile::Theta2Band::Constant;
     profile.dead_band.position_mm = 0.1;
     profile.dead_band.reach_mm2 = 200.0;
     profile.dead_band.orientation = 1e-3;

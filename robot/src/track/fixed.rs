@@ -106,11 +106,15 @@ impl<'t> FixedTracker<'t> {
     /// The step former for one decision: E, its error sign (with the dead band) and the lever.
     fn decide(&self, d: &Decision, c: &[u32; 6], band: i32) -> (i32, i8, i8) {
         let e = d.evaluate(self.tables, c, &self.k, &|r| self.register(r));
-        let err = fixed_error_sign(e, band);
+        let sum = match &d.lever {
+            Lever::Sum { terms, .. } => sum_terms(0, terms, self.tables, c, &self.k),
+            _ => 0,
+        };
+        let err = fixed_error_sign(e, if d.band_from_lever { sum } else { band });
         let (_, s1neg, c1neg) = comparators(c[0], self.counters.n);
         let lever = match &d.lever {
-            Lever::Sum { terms, .. } => {
-                if sum_terms(0, terms, self.tables, c, &self.k) < 0 {
+            Lever::Sum { .. } => {
+                if sum < 0 {
                     -1
                 } else {
                     1
@@ -137,18 +141,19 @@ impl<'t> FixedTracker<'t> {
     }
 }
 
-/// The step former's error sign: `sign(E)` without a band; with a band `D`, `+1` when
-/// `E - D > 0`, `-1` when `E + D < 0` (the second word adds `2D` to `E - D`), else 0.
+/// The step former's error sign: `sign(E)` without a band; with a band `D`, `-1` when
+/// `E + D < 0`, else `+1` when `E - D > 0`, else 0 (the EHI word latches `E - D > 0`, the ELO
+/// word after it overrides with `-1` when `E + D < 0`; both in wrapping 32-bit arithmetic).
 pub fn fixed_error_sign(e: i32, band: i32) -> i8 {
     if band == 0 {
         return e.signum() as i8;
     }
     let low = e.wrapping_sub(band);
-    let high = low.wrapping_add(band.wrapping_mul(2));
-    if low > 0 {
-        1
-    } else if high < 0 {
+    let high = e.wrapping_add(band);
+    if high < 0 {
         -1
+    } else if low > 0 {
+        1
     } else {
         0
     }

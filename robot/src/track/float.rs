@@ -27,6 +27,7 @@ pub struct FloatTracker {
     a: Vector3<f64>,
     o: Vector3<f64>,
     bands: [f64; 6],
+    theta2_half_step: bool,
     fault: bool,
     iteration: u64,
 }
@@ -52,6 +53,7 @@ impl FloatTracker {
             a,
             o,
             bands: BAND_WORDS.map(|w| profile.dead_band.lsb(w, profile) as f64),
+            theta2_half_step: profile.theta2_band == crate::profile::Theta2Band::HalfStep,
             fault: false,
             iteration: 0,
         }
@@ -122,9 +124,14 @@ impl Tracker for FloatTracker {
         e[5] = 4.0 * (c6 - (c234 * o.z - s234 * (c1 * o.x + s1 * o.y))) * k;
         levers[5] = -1;
 
+        let mut bands = self.bands;
+        if self.theta2_half_step {
+            // Step only when it reduces |Z - Zref|: half of one step's dZ = r dtheta.
+            bands[1] = g.radial(&q).abs() * self.dtheta / 2.0 / fine;
+        }
         let mut steps = [0i8; 6];
         for j in 0..6 {
-            steps[j] = -levers[j] * float_error_sign(e[j], self.bands[j]);
+            steps[j] = -levers[j] * float_error_sign(e[j], bands[j]);
         }
         self.fault |= self.counters.limit();
         if self.fault {

@@ -6,7 +6,7 @@
 //! [`IterationProgram::listing_markdown`] prints it for `docs/algorithm.md`. The microprogram
 //! implements the same list: one table lookup and one ALU add per term.
 
-use crate::profile::{BandWord, Profile, Theta2Lever};
+use crate::profile::{BandWord, Profile, Theta2Band, Theta2Lever};
 use crate::tables::{TableId, Tables};
 use serde::Serialize;
 use std::fmt::{self, Write as _};
@@ -263,6 +263,9 @@ pub struct Decision {
     pub terms: Vec<Term>,
     /// Which dead band applies to E.
     pub band: BandWord,
+    /// The band is the lever sum's value, not the profile's constant (theta2's half-step band:
+    /// the sum's tables are scaled so that it is half a step's change of E).
+    pub band_from_lever: bool,
     /// The lever.
     pub lever: Lever,
 }
@@ -355,7 +358,11 @@ pub const DDA_CYCLES: (u32, u32) = (4, 9);
 impl IterationProgram {
     /// The decisions for `tables` (the repeat of the R12 term depends on the profile's R^2 scale)
     /// and the theta2 lever rule.
-    pub fn new(tables: &Tables, theta2_lever: Theta2Lever) -> IterationProgram {
+    pub fn new(
+        tables: &Tables,
+        theta2_lever: Theta2Lever,
+        theta2_band: Theta2Band,
+    ) -> IterationProgram {
         use AngleSource::*;
         use TableId::*;
         let t = Term::new;
@@ -371,6 +378,7 @@ impl IterationProgram {
             start: Start::Plus(Register::Cr2m),
             terms: reach,
             band: BandWord::Reach,
+            band_from_lever: false,
             lever: Lever::Sum {
                 name: "ARM = a2 s3 + a3 s34",
                 terms: vec![Term::plus(A2, T3, false), Term::plus(A3, T34, false)],
@@ -386,8 +394,9 @@ impl IterationProgram {
                 Term::plus(A3, T234, false),
             ],
             band: BandWord::Z,
-            lever: match theta2_lever {
-                Theta2Lever::Zam => Lever::Sum {
+            band_from_lever: theta2_band == Theta2Band::HalfStep,
+            lever: match (theta2_lever, theta2_band) {
+                (Theta2Lever::Zam, Theta2Band::Constant) => Lever::Sum {
                     name: "ZAM = r = a1 c2 + a2 c23 + a3 c234",
                     terms: vec![
                         Term::plus(A1, T2, true),
@@ -395,7 +404,15 @@ impl IterationProgram {
                         Term::plus(A3, T234, true),
                     ],
                 },
-                Theta2Lever::Constant => Lever::Plus,
+                (_, Theta2Band::HalfStep) => Lever::Sum {
+                    name: "ZAM dtheta / 2 = h1 c2 + h2 c23 + h3 c234",
+                    terms: vec![
+                        Term::plus(H1, T2, true),
+                        Term::plus(H2, T23, true),
+                        Term::plus(H3, T234, true),
+                    ],
+                },
+                (Theta2Lever::Constant, _) => Lever::Plus,
             },
         };
         // 2 r c1 = sum_i a_i [cos(th1 + Th_i) + cos(th1 - Th_i)], 2 r s1 likewise with sines.
@@ -413,6 +430,7 @@ impl IterationProgram {
             start: Start::Minus(Register::X2f),
             terms: lateral(true),
             band: BandWord::Lateral,
+            band_from_lever: false,
             lever: Lever::MinusSignS1,
         };
         let theta1_y = Decision {
@@ -421,6 +439,7 @@ impl IterationProgram {
             start: Start::Minus(Register::Y2f),
             terms: lateral(false),
             band: BandWord::Lateral,
+            band_from_lever: false,
             lever: Lever::SignC1,
         };
         // 2 S234 S5 = cos(th234 - th5) - cos(th234 + th5).
@@ -433,6 +452,7 @@ impl IterationProgram {
                 t(U, T234, false, T5, 0, true, true),
             ],
             band: BandWord::Orientation2,
+            band_from_lever: false,
             lever: Lever::Plus,
         };
         // 2 SMC = 2 cos psi sin(th1 - alpha) = sin(th1 + psi - alpha) + sin(th1 - alpha - psi).
@@ -446,6 +466,7 @@ impl IterationProgram {
                 t(U, T1, false, Zero, kreg::MINUS_ALPHA_MINUS_PSI, false, true),
             ],
             band: BandWord::Orientation2,
+            band_from_lever: false,
             lever: Lever::Minus,
         };
         // 4 CSC = 4 C234 sin chi - 4 S234 cos chi cos(th1 - beta)
@@ -466,6 +487,7 @@ impl IterationProgram {
                 t(U, T1, true, T234, kreg::MINUS_BETA_MINUS_CHI, false, true),
             ],
             band: BandWord::Orientation4,
+            band_from_lever: false,
             lever: Lever::Minus,
         };
         IterationProgram {
@@ -510,7 +532,7 @@ impl IterationProgram {
             .sum::<usize>() as u32;
         let dead_band = 2 * decisions
             .iter()
-            .filter(|d| profile.dead_band.lsb(d.band, profile) != 0)
+            .filter(|d| d.band_from_lever || profile.dead_band.lsb(d.band, profile) != 0)
             .count() as u32;
         let per_axis_step = 3;
         // The strobe rides on the word of the last term.
@@ -558,8 +580,49 @@ impl IterationProgram {
             );
         };
         let emit = |s: &mut String, d: &Decision, cycle: &mut u32, mark: &str| {
-            let band = profile.dead_band.lsb(d.band, profile);
             let j = d.joint + 1;
+            if let (true, Lever::Sum { name, terms }) = (d.band_from_lever, &d.lever) {
+                // The half-step band: the lever sum first, in Q; then E; then E against Q.
+                for (i, t) in terms.iter().enumerate() {
+                    let alu = if i == 0 { "Q = T" } else { "Q = Q + T" };
+                    let latch = if i + 1 == terms.len() {
+                        format!("FSIGN: lever{j} = sign({name}); Q = the band")
+                    } else {
+                        String::new()
+                    };
+                    *cycle += 1;
+                    lookup_row(s, &format!("{cycle}{mark}"), d.joint, alu, t, &latch);
+                }
+                for (i, t) in d.terms.iter().enumerate() {
+                    let op = if t.subtract { "- T" } else { "+ T" };
+                    let alu = match (i, d.start) {
+                        (0, Start::Plus(r)) => format!("{} {op}", r.name()),
+                        (0, Start::Minus(r)) => format!("-{} {op}", r.name()),
+                        (0, Start::Zero) => op.trim_start_matches("+ ").to_string(),
+                        _ => format!("F {op}"),
+                    };
+                    *cycle += 1;
+                    lookup_row(s, &format!("{cycle}{mark}"), d.joint, &alu, t, "");
+                }
+                *cycle += 1;
+                alu_row(
+                    s,
+                    &format!("{cycle}{mark}"),
+                    d.joint,
+                    "E - Q (not stored)",
+                    &format!("EHI: err{j} = +1 if F > 0, else 0; E = {}", d.quantity),
+                );
+                *cycle += 1;
+                alu_row(
+                    s,
+                    &format!("{cycle}{mark}"),
+                    d.joint,
+                    "E + Q (not stored)",
+                    &format!("ELO: err{j} = -1 if F < 0"),
+                );
+                return;
+            }
+            let band = profile.dead_band.lsb(d.band, profile);
             let n = d.terms.len();
             for (i, t) in d.terms.iter().enumerate() {
                 let op = if t.subtract { "- T" } else { "+ T" };
