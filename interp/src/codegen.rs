@@ -40,6 +40,12 @@ pub enum CodegenError {
         /// The joint (1-based).
         joint: usize,
     },
+    /// The body's first word already branches: the joint-limit check has no room.
+    #[error("the tracking body's first word has no room for the joint-limit check")]
+    Crowded,
+    /// `track_x` and `track_y` start with different lookups: the caller cannot start them.
+    #[error("track_x and track_y differ in their first lookups")]
+    CallerLookups,
     /// A half-step band whose lever is not a sum of added table terms.
     #[error("theta{joint}: a half-step band needs a lever sum of added table terms")]
     HalfStep {
@@ -302,62 +308,89 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
         pending = Some("seq=CJP cc=LT ba=fault_lost".to_string());
     }
     let mut out = String::new();
+    let empty = words.is_empty();
+    if empty {
+        // No check: one word that leaves flags no `LT` branch takes.
+        words.push((
+            "dsrc=ZERO src=DZ alu=ADD dst=NOP sl=LOAD".to_string(),
+            "no lost-tracking check: flags of 0 (the next word's LT branch is not taken)"
+                .to_string(),
+        ));
+    }
     writeln!(
         out,
         "; lost_checks: {} words; fault_lost when |E| of theta2 (Z) or theta1 (lateral) is past",
-        words.len() + usize::from(pending.is_some())
+        words.len()
     )
     .unwrap();
     writeln!(
         out,
-        "; its limit ({lz} and {ll} in their words). Run after each tracking body."
+        "; its limit ({lz} and {ll} in their words). Run after each tracking body; the word after it"
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "; carries the last test's branch, `seq=CJP cc=LT ba=fault_lost` (fault when E < -limit)."
     )
     .unwrap();
     writeln!(out, ".macro lost_checks").unwrap();
     for (w, c) in &words {
         writeln!(out, "    {w:<100} ; {c}").unwrap();
     }
-    if let Some(b) = pending {
-        writeln!(out, "    {b:<100} ; fault when E < -limit").unwrap();
-    }
     writeln!(out, ".endm").unwrap();
+    let _ = pending;
     Ok(out)
 }
 
-/// One body (`track_x` or `track_y`): the words, scheduled.
-fn body(
-    label: &str,
+/// The ALU words of one body, in order, each with the term whose lookup it needs.
+fn body_ops(
     program: &IterationProgram,
     profile: &Profile,
     match_x: bool,
-    out: &mut String,
-) -> Result<usize, CodegenError> {
+) -> Result<Vec<Op>, CodegenError> {
     let mut ops = Vec::new();
     for d in program.decisions(match_x) {
         let band = profile.dead_band.lsb(d.band, profile);
         decision_ops(d, band, kept_register(d.joint, profile), &mut ops)?;
     }
+    Ok(ops)
+}
+
+/// Words of the caller (`track_call`: the tick wait and the JSRP) that start the body's first
+/// lookups, so the table pipeline is full when the body's first word needs its word.
+pub const CALLER_WORDS: usize = 2;
+
+/// One body (`track_x` or `track_y`): the words, scheduled. Global word `g` of the iteration
+/// (the caller's two words are 0 and 1) adds the term looked up in word `g - latency` and starts
+/// the lookup of the term added in word `g + latency`.
+fn body(label: &str, ops: &[Op], out: &mut String) -> Result<usize, CodegenError> {
     let latency = table_latency();
-    let words = ops.len() + latency;
+    let total = ops.len() + latency;
+    let words = total - CALLER_WORDS.min(latency);
+    let skip = total - words;
     writeln!(out, "{label}:").unwrap();
-    for w in 0..words {
+    for b in 0..words {
+        let g = b + skip;
         let mut fields = Vec::new();
         let mut comment = Vec::new();
-        if w >= latency {
-            let op = &ops[w - latency];
+        if g >= latency {
+            let op = &ops[g - latency];
             fields.push(op.fields.clone());
             comment.push(op.comment.clone());
         } else {
             comment.push("table pipeline fill".to_string());
         }
-        if let Some(t) = ops.get(w).and_then(|op| op.term.as_ref()) {
+        if let Some(t) = ops.get(g).and_then(|op| op.term.as_ref()) {
             fields.push(lookup_fields(t));
         }
-        if w == 0 {
+        if b == 0 {
             // A joint past its limit is a fault: checked once an iteration, before any step.
+            if fields.iter().any(|f| f.contains("seq=")) {
+                return Err(CodegenError::Crowded);
+            }
             fields.push("seq=CJP cc=LIMIT ba=fault_limit".to_string());
         }
-        if w + 1 == words {
+        if b + 1 == words {
             fields.push("stb=STEP seq=CRTN".to_string());
             comment.push("strobe the six steps, return".to_string());
         }
@@ -369,6 +402,40 @@ fn body(
         writeln!(out, "    {text:<100} ; {}", comment.join("; ")).unwrap();
     }
     Ok(words)
+}
+
+/// The `track_call` macro: the wait for the timer tick and the JSRP to the body, which also start
+/// the body's first lookups (the same for `track_x` and `track_y`). The wait word repeats its
+/// lookup while it waits; the last one, at the tick, is the one the body reads.
+fn track_call(x: &[Op], y: &[Op]) -> Result<String, CodegenError> {
+    let n = CALLER_WORDS.min(table_latency());
+    let mut lookups = Vec::new();
+    for g in 0..n {
+        let tx = x.get(g).and_then(|op| op.term);
+        let ty = y.get(g).and_then(|op| op.term);
+        if tx != ty {
+            return Err(CodegenError::CallerLookups);
+        }
+        lookups.push(
+            tx.map(|t| format!(" {}", lookup_fields(&t)))
+                .unwrap_or_default(),
+        );
+    }
+    lookups.resize(CALLER_WORDS, String::new());
+    let mut out = String::new();
+    writeln!(
+        out,
+        "; track_call: wait for the tick, then JSRP cc=T1XY to track_x (else R: track_y); both"
+    )
+    .unwrap();
+    writeln!(out, "; words start the body's first table lookups.").unwrap();
+    writeln!(out, ".macro track_call").unwrap();
+    let wait = format!("seq=CJP cc=TICK pol=FALSE ba=${}", lookups[0]);
+    let call = format!("ydst=TACK seq=JSRP cc=T1XY ba=track_x{}", lookups[1]);
+    writeln!(out, "    {wait:<100} ; idle until the tick").unwrap();
+    writeln!(out, "    {call:<100} ; track (R = track_y)").unwrap();
+    writeln!(out, ".endm").unwrap();
+    Ok(out)
 }
 
 /// The generated files of one profile, as (path relative to the workspace root, text): the
@@ -384,6 +451,11 @@ pub fn generate(model: &Interpolator) -> Result<[(String, String); 2], CodegenEr
     )
     .unwrap();
     checks.push_str(&lost_checks(&model.program, profile)?);
+    checks.push('\n');
+    checks.push_str(&track_call(
+        &body_ops(&model.program, profile, true)?,
+        &body_ops(&model.program, profile, false)?,
+    )?);
     Ok([
         (generated_path(profile), bodies(model)?),
         (generated_checks_path(profile), checks),
@@ -427,8 +499,8 @@ fn bodies(model: &Interpolator) -> Result<String, CodegenError> {
     writeln!(out).unwrap();
     let mut x = String::new();
     let mut y = String::new();
-    let nx = body("track_x", program, profile, true, &mut x)?;
-    let ny = body("track_y", program, profile, false, &mut y)?;
+    let nx = body("track_x", &body_ops(program, profile, true)?, &mut x)?;
+    let ny = body("track_y", &body_ops(program, profile, false)?, &mut y)?;
     writeln!(
         out,
         "; track_x: {nx} words, track_y: {ny} words (one cycle each)."

@@ -242,8 +242,10 @@ impl Profile {
 
     /// The finer machine: 0.05 mm unit, 131,072 counts per turn (0.00275°), 100,000
     /// iterations/s (50 cycles at 5 MHz), a half-unit DDA reference (0.025 mm: a quarter unit
-    /// would cap the feed at 625 mm/s on some segments and need 2 a1 a2 read twice), a 0.02 mm
-    /// dead band on the position tests and the constant theta2 lever (the 50-cycle budget).
+    /// would need 2 a1 a2 read twice) run in periods of four iterations (`dda_phases`: one part
+    /// of the DDA per iteration, which is what fits 50 cycles; lines up to 625 mm/s or more), a
+    /// 0.02 mm dead band on the lateral test and theta2's half-step band with the ZAM lever
+    /// (`interp design` measures the choices).
     pub fn precision() -> Profile {
         Profile {
             name: "precision".into(),
@@ -259,8 +261,8 @@ impl Profile {
                 ..DeadBand::default()
             },
             theta1_choice: Theta1Choice::PerIteration,
-            theta2_lever: Theta2Lever::Constant,
-            theta2_band: Theta2Band::Constant,
+            theta2_lever: Theta2Lever::Zam,
+            theta2_band: Theta2Band::HalfStep,
             dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),

@@ -340,7 +340,8 @@ pub struct CycleEstimate {
     pub dda: u32,
     /// Everything with no DDA clock: lookups, fill, dead bands and the feed-rate accumulator.
     pub best: u32,
-    /// Everything with a DDA clock that steps all three axes: the worst iteration.
+    /// Everything with a DDA clock that steps all three axes (with a phased DDA, its largest
+    /// part): the worst iteration. The microprogram's static bound is the measurement.
     pub worst: u32,
     /// The profile's cycles per iteration.
     pub available: u32,
@@ -544,7 +545,14 @@ impl IterationProgram {
             per_axis_step,
             dda: DDA_CYCLES.1,
             best: fixed + DDA_CYCLES.0,
-            worst: fixed + 3 * per_axis_step + DDA_CYCLES.1,
+            // A phased DDA (`dda_phases = 4`) does one part a period's iteration: the ramp and
+            // the accumulator, or one axis step with a clock counter.
+            worst: fixed
+                + if profile.dda_phases > 1 {
+                    DDA_CYCLES.0.max(per_axis_step + 2)
+                } else {
+                    3 * per_axis_step + DDA_CYCLES.1
+                },
             available: profile.cycles_per_iteration(),
         }
     }
