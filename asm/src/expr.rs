@@ -115,6 +115,14 @@ pub(crate) fn is_binary_operator(kind: Kind) -> bool {
 
 /// Parses a number literal: decimal, `0x` hex, `0b` binary, `0o` octal, with `_` separators.
 pub(crate) fn parse_number(text: &str) -> Result<i64, String> {
+    match parse_plain_number(text.as_bytes()) {
+        Some(v) => Ok(v),
+        None => parse_any_number(text),
+    }
+}
+
+/// [`parse_number`] for any text: every radix, `_` separators, the errors.
+fn parse_any_number(text: &str) -> Result<i64, String> {
     let bytes = text.as_bytes();
     let (radix, digits, name) = if bytes.len() > 1 && bytes[0] == b'0' {
         match bytes[1] {
@@ -145,6 +153,36 @@ pub(crate) fn parse_number(text: &str) -> Result<i64, String> {
         return Err(format!("a {name} number needs at least one digit"));
     }
     i64::try_from(value).map_err(|_| "the number does not fit 64-bit signed arithmetic".into())
+}
+
+/// The commonest numbers, decimal or `0x` hex without `_` and too short to overflow, read
+/// in one loop; `None` leaves any other text to [`parse_number`]'s general reading.
+#[inline]
+fn parse_plain_number(b: &[u8]) -> Option<i64> {
+    let mut value: i64 = 0;
+    match b {
+        [b'0', b'x' | b'X', digits @ ..] if !digits.is_empty() && digits.len() <= 15 => {
+            for &c in digits {
+                let d = match c {
+                    b'0'..=b'9' => c - b'0',
+                    b'a'..=b'f' => c - b'a' + 10,
+                    b'A'..=b'F' => c - b'A' + 10,
+                    _ => return None,
+                };
+                value = value << 4 | i64::from(d);
+            }
+        }
+        _ if !b.is_empty() && b.len() <= 18 => {
+            for &c in b {
+                if !c.is_ascii_digit() {
+                    return None;
+                }
+                value = value * 10 + i64::from(c - b'0');
+            }
+        }
+        _ => return None,
+    }
+    Some(value)
 }
 
 /// What the parser needs around it.
@@ -517,5 +555,20 @@ mod tests {
         assert_eq!(parse_number("010"), Ok(10));
         assert_eq!(parse_number("0XfF"), Ok(255));
         assert!(parse_number("12a").is_err());
+        assert_eq!(
+            parse_number("999999999999999999"),
+            Ok(999_999_999_999_999_999)
+        );
+        assert_eq!(parse_number("0xFFFFFFFFFFFFFFF"), Ok(0xFFF_FFFF_FFFF_FFFF));
+    }
+
+    proptest::proptest! {
+        /// The quick reading of plain numbers agrees with the general one wherever it answers.
+        #[test]
+        fn plain_numbers_read_as_any_numbers(text in "(0[xXbBoO])?[0-9a-fA-FxX_]{0,20}") {
+            if let Some(v) = parse_plain_number(text.as_bytes()) {
+                proptest::prop_assert_eq!(parse_any_number(&text), Ok(v));
+            }
+        }
     }
 }

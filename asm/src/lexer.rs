@@ -12,8 +12,15 @@
 //! [`LineLexer::joined`]) and a lowest-priority catch-all for one character, so logos itself
 //! never fails: each character that starts no token is one such match, and a run of them is
 //! reported once. An unterminated string is a token of its own (`OpenStr`), reported and
-//! kept. (Measured with `cargo bench -p asm`: on the 100,000-word benchmark the logos lexer
-//! assembles about 0.62 M words/s, against 0.86 M for the hand-written byte loop it replaced.)
+//! kept.
+//!
+//! Most of a program is `name=value` items, and logos spends its time per match more than per
+//! byte: so the grammar also matches a whole item with nothing between its parts (`name=name`,
+//! `name=global.local`, `name=number`) as one token, which [`LineLexer`] cuts back into its
+//! three tokens (the same tokens as matched one by one). That, with the fast path of the expand
+//! pass, took the 100,000-word benchmark (`cargo bench -p asm`) from 0.62 to about 1.05 M
+//! words/s. The lexer also records where lines start as it passes them
+//! ([`LineLexer::into_line_starts`]), so the text is not scanned for them again.
 //!
 //! | kind | pattern |
 //! |---|---|
@@ -129,6 +136,17 @@ enum Raw {
     /// One character that starts no token (any longer match wins over it).
     #[regex(".", priority = 0)]
     Bad,
+    /// `name=name` with nothing between: one match for the three tokens of the commonest
+    /// item, cut apart again by [`LineLexer`] (so every line yields the same tokens as without
+    /// it; it only saves the lexer two matches an item).
+    #[regex("[A-Za-z_][A-Za-z0-9_]*=[A-Za-z_][A-Za-z0-9_]*")]
+    ItemIdent,
+    /// `name=global.local`
+    #[regex(r"[A-Za-z_][A-Za-z0-9_]*=[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")]
+    ItemQualIdent,
+    /// `name=number`
+    #[regex("[A-Za-z_][A-Za-z0-9_]*=[0-9][0-9A-Za-z_]*")]
+    ItemNumber,
     #[regex("[A-Za-z_][A-Za-z0-9_]*")]
     Ident,
     #[regex(r"\.[A-Za-z_][A-Za-z0-9_]*")]
@@ -183,6 +201,8 @@ pub(crate) struct LineLexer<'s> {
     file: FileId,
     at_end: bool,
     joined: bool,
+    /// Where the lines read so far start (every `\n` ends a newline or a continuation).
+    line_starts: Vec<u32>,
 }
 
 impl<'s> LineLexer<'s> {
@@ -192,7 +212,15 @@ impl<'s> LineLexer<'s> {
             file,
             at_end: false,
             joined: false,
+            line_starts: vec![0],
         }
+    }
+
+    /// Where the text's lines start (0, and one past every `\n`), once [`LineLexer::next_line`]
+    /// has returned `false`: recorded on the way, so the source database need not scan the
+    /// text for them again.
+    pub(crate) fn into_line_starts(self) -> Vec<u32> {
+        self.line_starts
     }
 
     /// Whether the line last read was joined from several with `\`.
@@ -221,8 +249,12 @@ impl<'s> LineLexer<'s> {
                 end: r.end as u32,
             };
             let kind = match raw {
-                Ok(Raw::Newline) => break,
+                Ok(Raw::Newline) => {
+                    self.line_starts.push(span.end);
+                    break;
+                }
                 Ok(Raw::Join) => {
+                    self.line_starts.push(span.end);
                     self.joined = true;
                     continue;
                 }
@@ -230,6 +262,18 @@ impl<'s> LineLexer<'s> {
                 // text it skipped would be reported the same way.
                 Ok(Raw::Bad) | Err(()) => {
                     bad_char(span, &mut bad, diags);
+                    continue;
+                }
+                Ok(Raw::ItemIdent) => {
+                    self.item(out, span, Kind::Ident, &mut bad, diags);
+                    continue;
+                }
+                Ok(Raw::ItemQualIdent) => {
+                    self.item(out, span, Kind::QualIdent, &mut bad, diags);
+                    continue;
+                }
+                Ok(Raw::ItemNumber) => {
+                    self.item(out, span, Kind::Number, &mut bad, diags);
                     continue;
                 }
                 Ok(Raw::Ident) => Kind::Ident,
@@ -270,6 +314,66 @@ impl<'s> LineLexer<'s> {
         flush_bad(&mut bad, diags);
         !(self.at_end && out.is_empty())
     }
+}
+
+impl LineLexer<'_> {
+    /// Cuts an item match (`name=value`, spanning `span`) into its three tokens.
+    #[inline]
+    fn item(
+        &self,
+        out: &mut Vec<Tok>,
+        span: Span,
+        value: Kind,
+        bad: &mut Option<Span>,
+        diags: &mut Diagnostics,
+    ) {
+        if bad.is_some() {
+            flush_bad(bad, diags);
+        }
+        // The name holds no `=`, so the first one is the item's.
+        let eq = span.start
+            + first_eq(
+                self.lex.source().as_bytes(),
+                span.start as usize,
+                span.end as usize,
+            ) as u32;
+        let at = |start: u32, end: u32| Span { start, end, ..span };
+        out.extend_from_slice(&[
+            Tok {
+                kind: Kind::Ident,
+                span: at(span.start, eq),
+            },
+            Tok {
+                kind: Kind::Eq,
+                span: at(eq, eq + 1),
+            },
+            Tok {
+                kind: value,
+                span: at(eq + 1, span.end),
+            },
+        ]);
+    }
+}
+
+/// The index, from `start`, of the first `=` in `text[start..end]` (which holds one, after a
+/// name without one): for a name of up to 7 bytes, found in the eight bytes at `start` at
+/// once, without a branch per byte.
+#[inline]
+fn first_eq(text: &[u8], start: usize, end: usize) -> usize {
+    if let Some(eight) = text.get(start..start + 8) {
+        let word = u64::from_le_bytes(eight.try_into().unwrap_or_default());
+        // A byte of `x` is zero where `word` holds `=`; the lowest such byte is found exactly
+        // (the borrow of the subtraction runs only upward, past it).
+        let x = word ^ 0x3d3d_3d3d_3d3d_3d3d;
+        let zero = x.wrapping_sub(0x0101_0101_0101_0101) & !x & 0x8080_8080_8080_8080;
+        if zero != 0 {
+            return zero.trailing_zeros() as usize / 8;
+        }
+    }
+    text[start..end]
+        .iter()
+        .position(|&b| b == b'=')
+        .unwrap_or_default()
 }
 
 /// Joins the bad character at `s` to the pending run of bad characters (first reporting the
@@ -421,6 +525,46 @@ mod tests {
     }
 
     #[test]
+    fn the_first_eq_is_found() {
+        let text = "a=b ab=c abcdefg=h abcdefgh=i a=b=c abc=1234567 _=x a=";
+        let mut start = 0;
+        for item in text.split(' ') {
+            let end = start + item.len();
+            let found = first_eq(text.as_bytes(), start, end);
+            assert_eq!(found, item.find('=').unwrap(), "{item}");
+            start = end + 1;
+        }
+    }
+
+    /// Line starts the way the source database finds them.
+    fn scanned_line_starts(src: &str) -> Vec<u32> {
+        std::iter::once(0)
+            .chain(src.match_indices('\n').map(|(i, _)| i as u32 + 1))
+            .collect()
+    }
+
+    fn lexed_line_starts(src: &str) -> Vec<u32> {
+        let mut lx = LineLexer::new(src, FileId(0));
+        let mut d = Diagnostics::new();
+        let mut buf = Vec::new();
+        while lx.next_line(&mut buf, &mut d) {}
+        lx.into_line_starts()
+    }
+
+    #[test]
+    fn line_starts_are_recorded_on_the_way() {
+        for src in [
+            "",
+            "\n",
+            "a\nb",
+            "a \\ ; c\nb\n\n",
+            "\"x\n\"\n; c\n// d\n@\n",
+        ] {
+            assert_eq!(lexed_line_starts(src), scanned_line_starts(src), "{src:?}");
+        }
+    }
+
+    #[test]
     fn joined_lines_are_flagged() {
         let mut lx = LineLexer::new("a \\ ; c\nb\nc\n", FileId(0));
         let mut d = Diagnostics::new();
@@ -431,6 +575,75 @@ mod tests {
         assert!(lx.next_line(&mut buf, &mut d));
         assert!(!lx.joined());
         assert!(!lx.next_line(&mut buf, &mut d));
+    }
+
+    /// The grammar without the item tokens: every token matched one by one, as the items cut
+    /// apart must give them (punctuation other than `=` and the shifts lumped together).
+    #[derive(Logos, Clone, Copy, Debug, PartialEq, Eq)]
+    #[logos(skip(r"[ \t\r\f]+|;[^\n]*|//[^\n]*", allow_greedy = true))]
+    enum OneByOne {
+        #[token("\n")]
+        Newline,
+        #[regex(r"\\[ \t\r\f]*(;[^\n]*|//[^\n]*)?\n", allow_greedy = true)]
+        Join,
+        #[regex(".", priority = 0)]
+        Bad,
+        #[regex("[A-Za-z_][A-Za-z0-9_]*")]
+        Ident,
+        #[regex(r"\.[A-Za-z_][A-Za-z0-9_]*")]
+        DotIdent,
+        #[regex(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")]
+        QualIdent,
+        #[regex("[0-9][0-9A-Za-z_]*")]
+        Number,
+        #[regex(r#""([^"\\\n]|\\[^\n])*""#)]
+        #[regex(r#""([^"\\\n]|\\[^\n])*"#)]
+        Str,
+        #[token("=")]
+        Eq,
+        #[token("<<")]
+        #[token(">>")]
+        Shift,
+        #[regex(r"[,:()+\-*/%&|^~$]")]
+        Punct,
+    }
+
+    /// The tokens as (kind, start, end) with the kinds [`OneByOne`] tells apart.
+    fn one_by_one(src: &str) -> Vec<(OneByOne, u32, u32)> {
+        let mut lex = OneByOne::lexer(src);
+        let mut out = Vec::new();
+        while let Some(t) = lex.next() {
+            let r = lex.span();
+            match t {
+                Ok(OneByOne::Newline | OneByOne::Join | OneByOne::Bad) | Err(()) => {}
+                Ok(k) => out.push((k, r.start as u32, r.end as u32)),
+            }
+        }
+        out
+    }
+
+    fn coarse(kind: Kind) -> OneByOne {
+        match kind {
+            Kind::Ident => OneByOne::Ident,
+            Kind::DotIdent => OneByOne::DotIdent,
+            Kind::QualIdent => OneByOne::QualIdent,
+            Kind::Number => OneByOne::Number,
+            Kind::Str | Kind::OpenStr => OneByOne::Str,
+            Kind::Eq => OneByOne::Eq,
+            Kind::Shl | Kind::Shr => OneByOne::Shift,
+            _ => OneByOne::Punct,
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(3000))]
+        /// Items matched whole and cut apart give the tokens matched one by one.
+        #[test]
+        fn items_cut_apart_are_the_tokens_one_by_one(src in "([a-zA-Z_0-9.=+<>\"@ \t\n]|\u{e9}|alu=ADD|ba=g\\.l){0,40}") {
+            let (toks, _) = spans(&src);
+            let cut: Vec<_> = toks.iter().map(|&(k, s, e)| (coarse(k), s, e)).collect();
+            prop_assert_eq!(cut, one_by_one(&src));
+        }
     }
 
     proptest! {
@@ -451,6 +664,7 @@ mod tests {
             for (s, e) in bad {
                 prop_assert!(src.is_char_boundary(s) && src.is_char_boundary(e));
             }
+            prop_assert_eq!(lexed_line_starts(&src), scanned_line_starts(&src));
         }
     }
 }

@@ -6,6 +6,7 @@
 //! starts, which diagnostics, listings and symbol maps point into through [`Span`]s.
 
 use std::collections::HashMap;
+use std::fmt::Write;
 use std::ops::Range;
 use std::path::{Component, Path, PathBuf};
 use std::sync::{Arc, OnceLock};
@@ -192,6 +193,12 @@ impl Sources {
         &self.files[span.file.0 as usize].text.as_bytes()[span.range()]
     }
 
+    /// Gives a file its line starts (0, and one past every `\n`) found elsewhere: the lexer
+    /// records them as it reads the file. (A file that has them already keeps them.)
+    pub(crate) fn set_line_starts(&self, id: FileId, starts: Vec<u32>) {
+        let _ = self.files[id.0 as usize].line_starts.set(starts);
+    }
+
     fn line_starts(&self, id: FileId) -> &[u32] {
         let f = &self.files[id.0 as usize];
         f.line_starts.get_or_init(|| {
@@ -242,7 +249,11 @@ impl Sources {
     /// `file:line:col` of a span's start.
     pub fn location(&self, span: Span) -> String {
         let (line, col) = self.line_col(span.file, span.start);
-        format!("{}:{line}:{col}", self.name(span.file))
+        let name = self.name(span.file);
+        // Sized once: a symbol map formats one of these for every symbol.
+        let mut at = String::with_capacity(name.len() + 22);
+        let _ = write!(at, "{name}:{line}:{col}");
+        at
     }
 }
 

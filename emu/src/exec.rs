@@ -88,6 +88,10 @@ pub(crate) struct Op {
     /// Table I for this word, from `Instruction::action`, indexed by `pass * 2 + register_zero`,
     /// with /RLD applied: packed [`pack_action`].
     pub actions: [u8; 4],
+    /// The word's address, where a block needs it (0 elsewhere).
+    pub address: u16,
+    /// How the fast loop goes on after this word when it ends a block (see `block`).
+    pub exit: crate::block::Exit,
 }
 
 /// The condition is ALWAYS (/CCEN high).
@@ -292,6 +296,8 @@ impl Op {
             stm: d.stm,
             lev: d.lev,
             stb: d.stb,
+            address: 0,
+            exit: crate::block::Exit::Sequencer,
         }
     }
 }

@@ -5,22 +5,30 @@
 //! or the shift linkage reads them, the shift linkage only for shift destinations, the condition
 //! from a truth table that `isa::machine::condition` filled at load, the Am2910 from the Table I
 //! actions that `Instruction::action` gave at load, with the sequencer's registers held in locals
-//! for the stretch. It must agree exactly with the full step and the reference model: the tests
-//! run all three on random programs and compare the state cycle by cycle.
+//! for the stretch. It runs whole blocks (`block`) where it can, a word at a time where it
+//! cannot, and clocks the table pipeline through its own ring (`pipe`), written back into the
+//! table unit when the stretch ends. It must agree exactly with the full step and the reference
+//! model: the tests run all three on random programs (and on straight-line programs that make
+//! long blocks) and compare the state cycle by cycle.
 //!
 //! Invariants the caller keeps for a stretch of fast cycles: the timer does not tick (the budget
 //! ends before it), no word in it is `SLOW` (so the mailbox, the angle counters, the limits, the
 //! stop request and the tick flip-flop do not change, and the live conditions stay valid).
 //! Scratchpad reads and writes (`dsrc=SCR`, `ydst=SCR`) run here.
 
+use crate::block::{self, Exit, extra};
 use crate::exec::{
-    COND_ALWAYS, COND_STATUS, REG_DEC, REG_LOAD, SR_N, SR_Z, ST_CLEAR, ST_POP, ST_PUSH, Y_D, Y_F,
-    Y_PC, Y_R, pack_status, touch, unpack_status,
+    COND_ALWAYS, COND_STATUS, Op, REG_DEC, REG_LOAD, SR_N, SR_Z, ST_CLEAR, ST_POP, ST_PUSH, Y_D,
+    Y_F, Y_PC, Y_R, pack_status, touch, unpack_status,
 };
-use crate::machine::{Fault, Machine};
+use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
+use crate::pipe::{self, Pipe, Stage};
+use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
-use isa::machine::{StatusRegister, condition, joint_index};
-use isa::microword::{Condition, DSource, Polarity};
+use isa::machine::{
+    AngleUnit, Scratchpad, StatusRegister, StepFormer, TableUnit, condition, joint_index,
+};
+use isa::microword::{Condition, DSource, MICROSTORE_WORDS, Polarity};
 
 /// Why the fast loop returned.
 pub(crate) enum FastExit {
@@ -41,6 +49,223 @@ fn live_bits(live: &isa::machine::LiveConditions) -> u16 {
     bits
 }
 
+/// The state one fast word reads and writes: the blocks of the machine it may touch and the
+/// Am2910 and status registers held in locals for the stretch.
+struct Core<'m> {
+    alu: &'m mut FastAlu,
+    table: &'m mut TableUnit,
+    /// `Machine::table_busy` for the stretch.
+    table_busy: u32,
+    /// `Machine::table_clean_from` for the stretch.
+    table_clean_from: u64,
+    angles: &'m AngleUnit,
+    steps: &'m mut StepFormer,
+    scratch: &'m mut Scratchpad,
+    index_cache: &'m mut [(u32, Stage)],
+    pipe: &'m mut Pipe,
+    generation: u32,
+    mask: u32,
+    latency: u32,
+    live: u16,
+    upc: u16,
+    reg: u16,
+    sp: u8,
+    depth: u8,
+    stack: [u16; MAX_STACK_DEPTH],
+    sr: u8,
+}
+
+impl Core<'_> {
+    /// The condition's result for a word, from the status register before the edge and the
+    /// live inputs.
+    #[inline(always)]
+    fn pass(&self, op: &Op) -> bool {
+        match op.cond_mode {
+            COND_ALWAYS => true,
+            COND_STATUS => (op.cond_table >> self.sr) & 1 != 0,
+            _ => ((self.live >> op.cc as u16) & 1 != 0) == op.live_pass,
+        }
+    }
+
+    /// Everything of one word but the Am2910: the D bus, the Am2901, the status register, the
+    /// scratchpad, the table unit and the step former (with `pass`, the condition's result,
+    /// which the caller takes before the edge; only the step former reads it). Returns a table
+    /// fault at this edge, if any.
+    #[inline(always)]
+    fn datapath(&mut self, op: &Op, address: u16, cycle: u64, pass: bool) -> Option<Fault> {
+        let mask = self.mask;
+        let d = if op.touches & touch::D_BLOCK == 0 {
+            op.d_const
+        } else {
+            match op.dsrc {
+                DSource::TAB => self.table.data & mask,
+                DSource::ANG => joint_index(op.stj).map_or(0, |j| self.angles.counters[j]) & mask,
+                DSource::STEPS => self.steps.latch_word() & mask,
+                DSource::SCR => self.scratch.read(op.imm) & mask,
+                _ => op.d_const,
+            }
+        };
+        let result = (op.kernel)(self.alu, op, d, self.sr);
+        let y_bus = result as u32;
+        let flags = (result >> 32) as u8;
+        if op.touches & touch::SCRATCH_WRITE != 0 {
+            self.scratch.write(op.imm, y_bus);
+        }
+        if op.touches & touch::STATUS != 0 {
+            self.sr = flags;
+        }
+        let mut fault = None;
+        if op.touches & touch::TABLE != 0 {
+            let slot = &mut self.index_cache[usize::from(address) & (MICROSTORE_WORDS - 1)];
+            let stage = if slot.0 == self.generation {
+                slot.1
+            } else {
+                let index = self.angles.index(op.tp, op.tq, op.ts, op.tk, op.tc);
+                let stage = Stage::lookup(&self.table.tables, op.tab, index);
+                *slot = (self.generation, stage);
+                stage
+            };
+            if stage.bad() {
+                self.table_clean_from = cycle + u64::from(self.latency);
+            }
+            let bad = self.pipe.clock(&mut self.table.data, Some(stage));
+            self.table_busy = self.latency - 1;
+            if let Some(b) = bad {
+                fault = Some(table_fault(self.table, b));
+            }
+        } else if self.table_busy != 0 {
+            self.table_busy -= 1;
+            if let Some(b) = self.pipe.clock(&mut self.table.data, None) {
+                fault = Some(table_fault(self.table, b));
+            }
+        }
+        if op.touches & touch::STEP_FORMER != 0 {
+            self.steps.clock(
+                op.stj,
+                op.stm,
+                op.lev,
+                flags & SR_N != 0,
+                flags & SR_Z != 0,
+                pass && op.cond_mode != COND_ALWAYS,
+            );
+        }
+        fault
+    }
+
+    /// A word of a block: only its kernel and status load when it has nothing else to do and
+    /// the table pipeline is settled, else the whole datapath.
+    #[inline(always)]
+    fn block_word(&mut self, op: &Op, cycle: u64, pass: bool) -> Option<Fault> {
+        if op.touches & extra::PLAIN_MASK == 0 && self.table_busy == 0 {
+            let result = (op.kernel)(self.alu, op, op.d_const, self.sr);
+            if op.touches & touch::STATUS != 0 {
+                self.sr = (result >> 32) as u8;
+            }
+            None
+        } else {
+            self.datapath(op, op.address, cycle, pass)
+        }
+    }
+
+    /// The Am2910 for a word whose next address the block compiler found static: only its
+    /// register action is left.
+    #[inline(always)]
+    fn sequence_static(&mut self, op: &Op) {
+        if op.touches & extra::REG_LOAD != 0 {
+            self.reg = op.seq_d;
+        } else if op.touches & extra::REG_DEC != 0 {
+            self.reg = self.reg.wrapping_sub(1) & ADDRESS_MASK;
+        }
+    }
+
+    /// The Am2910: Table I's action for this test result and register, then its edge. Returns
+    /// Y (the next address) and the data sheet's events.
+    #[inline(always)]
+    fn sequence(&mut self, op: &Op, pass: bool) -> (u16, Events) {
+        let action = op.actions[usize::from(pass) * 2 + usize::from(self.reg == 0)];
+        let mut ev = Events::NONE;
+        let y = if action == 0 {
+            // Y = uPC, stack and register hold (CONT, a failed CJP, ...).
+            self.upc
+        } else {
+            let sp = &mut self.sp;
+            let stack = &mut self.stack;
+            let y = match action & 7 {
+                Y_PC => self.upc,
+                Y_D => op.seq_d,
+                Y_R => self.reg,
+                Y_F => {
+                    if *sp == 0 {
+                        ev.empty_stack_read = true;
+                        EMPTY_TOS
+                    } else {
+                        stack[usize::from(*sp) - 1]
+                    }
+                }
+                _ => 0,
+            };
+            match (action >> 3) & 3 {
+                ST_PUSH => {
+                    if *sp < self.depth {
+                        *sp += 1;
+                    } else {
+                        ev.push_on_full = true;
+                    }
+                    stack[usize::from(*sp) - 1] = self.upc;
+                }
+                ST_POP => {
+                    if *sp == 0 {
+                        ev.pop_on_empty = true;
+                    } else {
+                        *sp -= 1;
+                    }
+                }
+                ST_CLEAR => *sp = 0,
+                _ => {}
+            }
+            match action >> 5 {
+                REG_LOAD => self.reg = op.seq_d,
+                REG_DEC => self.reg = self.reg.wrapping_sub(1) & ADDRESS_MASK,
+                _ => {}
+            }
+            y
+        };
+        self.upc = (y + 1) & ADDRESS_MASK;
+        (y, ev)
+    }
+}
+
+/// The fault of a lookup whose read fails.
+#[cold]
+fn table_fault(table: &TableUnit, stage: Stage) -> Fault {
+    match pipe::read(&table.tables, stage.tab(), stage.index()) {
+        Err(e) => Fault::table(e),
+        // A stage is bad only where the read fails.
+        Ok(_) => unreachable!("a bad stage reads"),
+    }
+}
+
+/// `Machine::block_of` entries: the block's first word in `block_ops` above these bits, its
+/// length in them.
+const BLOCK_LEN_BITS: u32 = 6;
+const BLOCK_LEN_MASK: u32 = (1 << BLOCK_LEN_BITS) - 1;
+const _: () = assert!(block::MAX_BLOCK < 1 << BLOCK_LEN_BITS);
+/// `Exit::Choice`'s register actions, in bits 31..16 of a case.
+const REG_LOAD_U32: u32 = REG_LOAD as u32;
+const REG_DEC_U32: u32 = REG_DEC as u32;
+
+/// The fault for the Am2910's events in strict mode (the first of them).
+#[cold]
+fn sequencer_fault(ev: Events, address: u16) -> Fault {
+    if ev.push_on_full {
+        Fault::StackOverflow { address }
+    } else if ev.pop_on_empty {
+        Fault::StackUnderflow { address }
+    } else {
+        Fault::EmptyStackRead { address }
+    }
+}
+
 impl Machine {
     /// Runs at most `budget` fast cycles; stops before a word the fast loop cannot run.
     pub(crate) fn run_fast(&mut self, budget: u64) -> FastExit {
@@ -49,32 +274,25 @@ impl Machine {
             self.live_bits = live_bits(&self.live);
             self.live_dirty = false;
         }
-        let live = self.live_bits;
-        let mask = self.mask;
-        let latency_rest = self.config.table_latency - 1;
-        let depth = self.seq.variant().stack_depth();
         let variant = self.seq.variant();
-
-        // The Am2910's registers and the status register, held in locals for the stretch.
-        let mut upc = self.seq.upc();
-        let mut reg = self.seq.register();
-        let mut sp = self.seq.stack_pointer();
-        let mut stack = [0u16; MAX_STACK_DEPTH];
-        stack[..usize::from(sp)].copy_from_slice(self.seq.stack());
-        let mut sr = pack_status(&self.status);
-
         let start = self.cycle;
         let end = start.saturating_add(budget);
         let mut pc = self.pc;
         let mut cycle = start;
         let mut exit = FastExit::Done;
-        let generation = self.angle_generation;
+
+        let mut stack = [0u16; MAX_STACK_DEPTH];
+        stack[..usize::from(self.seq.stack_pointer())].copy_from_slice(self.seq.stack());
+        let mut block_ops = core::mem::take(&mut self.block_ops);
+        let mut block_of = core::mem::take(&mut self.block_of);
         let Machine {
             index_cache,
+            pipe,
             ops,
             alu,
             table,
             table_busy,
+            table_clean_from,
             angles,
             steps,
             scratch,
@@ -82,138 +300,154 @@ impl Machine {
             options,
             ..
         } = self;
+        let mut core = Core {
+            alu,
+            table,
+            table_busy: *table_busy,
+            table_clean_from: *table_clean_from,
+            angles,
+            steps,
+            scratch,
+            index_cache,
+            pipe,
+            generation: self.angle_generation,
+            mask: self.mask,
+            latency: self.config.table_latency,
+            live: self.live_bits,
+            upc: self.seq.upc(),
+            reg: self.seq.register(),
+            sp: self.seq.stack_pointer(),
+            depth: variant.stack_depth(),
+            stack,
+            sr: pack_status(&self.status),
+        };
         while cycle < end {
-            let address = pc;
-            let op = &ops[usize::from(pc) & 0x0FFF];
-            if op.touches & touch::NOT_FAST != 0 {
-                break;
-            }
-            let d = if op.touches & touch::D_BLOCK == 0 {
-                op.d_const
-            } else {
-                match op.dsrc {
-                    DSource::TAB => table.data & mask,
-                    DSource::ANG => joint_index(op.stj).map_or(0, |j| angles.counters[j]) & mask,
-                    DSource::STEPS => steps.latch_word() & mask,
-                    DSource::SCR => scratch.read(op.imm) & mask,
-                    _ => op.d_const,
-                }
-            };
-            let result = (op.kernel)(alu, op, d, sr);
-            let y_bus = result as u32;
-            let flags = (result >> 32) as u8;
-            let pass = match op.cond_mode {
-                COND_ALWAYS => true,
-                COND_STATUS => (op.cond_table >> sr) & 1 != 0,
-                _ => ((live >> op.cc as u16) & 1 != 0) == op.live_pass,
-            };
-            if op.touches & touch::SCRATCH_WRITE != 0 {
-                scratch.write(op.imm, y_bus);
-            }
-            if op.touches & touch::STATUS != 0 {
-                sr = flags;
-            }
-
-            // The Am2910: Table I's action for this test result and register, then its edge.
-            let action = op.actions[usize::from(pass) * 2 + usize::from(reg == 0)];
-            let mut ev = Events::NONE;
-            let y = if action == 0 {
-                // Y = uPC, stack and register hold (CONT, a failed CJP, ...).
-                upc
-            } else {
-                let y = match action & 7 {
-                    Y_PC => upc,
-                    Y_D => op.seq_d,
-                    Y_R => reg,
-                    Y_F => {
-                        if sp == 0 {
-                            ev.empty_stack_read = true;
-                            EMPTY_TOS
-                        } else {
-                            stack[usize::from(sp) - 1]
-                        }
+            let a = usize::from(pc) & (MICROSTORE_WORDS - 1);
+            let mut entry = block_of[a];
+            if entry == NO_BLOCK {
+                let tables = &core.table.tables;
+                entry = match block::compile(ops, pc, |tab| {
+                    tables
+                        .get(usize::from(tab).wrapping_sub(1))
+                        .is_some_and(|t| !t.is_empty())
+                }) {
+                    Some(block) => {
+                        let start = block_ops.len() as u32;
+                        block_ops.extend_from_slice(&block);
+                        start << BLOCK_LEN_BITS | block.len() as u32
                     }
-                    _ => 0,
+                    None => NOT_A_BLOCK,
                 };
-                match (action >> 3) & 3 {
-                    ST_PUSH => {
-                        if sp < depth {
-                            sp += 1;
-                        } else {
-                            ev.push_on_full = true;
-                        }
-                        stack[usize::from(sp) - 1] = upc;
-                    }
-                    ST_POP => {
-                        if sp == 0 {
-                            ev.pop_on_empty = true;
-                        } else {
-                            sp -= 1;
-                        }
-                    }
-                    ST_CLEAR => sp = 0,
-                    _ => {}
-                }
-                match action >> 5 {
-                    REG_LOAD => reg = op.seq_d,
-                    REG_DEC => reg = reg.wrapping_sub(1) & ADDRESS_MASK,
-                    _ => {}
-                }
-                y
-            };
-            upc = (y + 1) & ADDRESS_MASK;
-
-            if op.touches & touch::TABLE != 0 {
-                let slot = &mut index_cache[usize::from(address) & 0x0FFF];
-                let index = if slot.0 == generation {
-                    slot.1
-                } else {
-                    let index = angles.index(op.tp, op.tq, op.ts, op.tk, op.tc);
-                    *slot = (generation, index);
-                    index
-                };
-                let result = table.clock(Some((op.tab, index)));
-                *table_busy = latency_rest;
-                if let Err(e) = result {
-                    exit = FastExit::Fault(Fault::table(e));
-                }
-            } else if *table_busy != 0 {
-                *table_busy -= 1;
-                if let Err(e) = table.clock(None) {
-                    exit = FastExit::Fault(Fault::table(e));
-                }
+                block_of[a] = entry;
             }
-            if op.touches & touch::STEP_FORMER != 0 {
-                steps.clock(
-                    op.stj,
-                    op.stm,
-                    op.lev,
-                    flags & SR_N != 0,
-                    flags & SR_Z != 0,
-                    pass && op.cond_mode != COND_ALWAYS,
-                );
-            }
-            cycle += 1;
-            pc = y;
-            if ev.any() {
-                counts.push_on_full += u64::from(ev.push_on_full);
-                counts.pop_on_empty += u64::from(ev.pop_on_empty);
-                counts.empty_stack_read += u64::from(ev.empty_stack_read);
-                if options.strict {
-                    exit = FastExit::Fault(if ev.push_on_full {
-                        Fault::StackOverflow { address }
-                    } else if ev.pop_on_empty {
-                        Fault::StackUnderflow { address }
+            let whole = entry != NOT_A_BLOCK
+                && u64::from(entry & BLOCK_LEN_MASK) <= end - cycle
+                && cycle >= core.table_clean_from;
+            if whole {
+                let first = (entry >> BLOCK_LEN_BITS) as usize;
+                let words = &block_ops[first..first + (entry & BLOCK_LEN_MASK) as usize];
+                let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
+                for op in body {
+                    if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
+                        let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
+                        if op.touches & touch::STATUS != 0 {
+                            core.sr = (result >> 32) as u8;
+                        }
                     } else {
-                        Fault::EmptyStackRead { address }
-                    });
+                        let pass = op.touches & touch::STEP_FORMER != 0 && core.pass(op);
+                        // No table fault inside a block (see `block`).
+                        let _ = core.datapath(op, op.address, cycle, pass);
+                        core.sequence_static(op);
+                    }
+                    cycle += 1;
                 }
-            }
-            if !matches!(exit, FastExit::Done) {
-                break;
+                let address = last.address;
+                let pass = core.pass(last);
+                let fault = core.block_word(last, cycle, pass);
+                cycle += 1;
+                match last.exit {
+                    Exit::Static(next) => {
+                        core.sequence_static(last);
+                        core.upc = (next + 1) & ADDRESS_MASK;
+                        pc = next;
+                    }
+                    Exit::Choice(cases) => {
+                        // Branches, not an index: the host predicts them and runs ahead into
+                        // the next block instead of waiting for the condition.
+                        let case = match (pass, core.reg == 0) {
+                            (false, false) => cases[0],
+                            (false, true) => cases[1],
+                            (true, false) => cases[2],
+                            (true, true) => cases[3],
+                        };
+                        match case >> 16 {
+                            REG_LOAD_U32 => core.reg = last.seq_d,
+                            REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
+                            _ => {}
+                        }
+                        pc = case as u16;
+                        core.upc = (pc + 1) & ADDRESS_MASK;
+                    }
+                    Exit::Sequencer => {
+                        // uPC holds the last word's address + 1 (CI is tied high).
+                        core.upc = (address + 1) & ADDRESS_MASK;
+                        let (y, ev) = core.sequence(last, pass);
+                        pc = y;
+                        if ev.any() {
+                            count_events(counts, ev);
+                            if options.strict {
+                                exit = FastExit::Fault(sequencer_fault(ev, address));
+                                break;
+                            }
+                        }
+                    }
+                }
+                if let Some(f) = fault {
+                    exit = FastExit::Fault(f);
+                    break;
+                }
+            } else {
+                let op = &ops[a];
+                if op.touches & touch::NOT_FAST != 0 {
+                    break;
+                }
+                let pass = core.pass(op);
+                let fault = core.datapath(op, pc, cycle, pass);
+                let (y, ev) = core.sequence(op, pass);
+                cycle += 1;
+                let address = pc;
+                pc = y;
+                if let Some(f) = fault {
+                    exit = FastExit::Fault(f);
+                }
+                if ev.any() {
+                    count_events(counts, ev);
+                    // The Am2910's fault at the same edge comes first, as in the full step.
+                    if options.strict {
+                        exit = FastExit::Fault(sequencer_fault(ev, address));
+                    }
+                }
+                if !matches!(exit, FastExit::Done) {
+                    break;
+                }
             }
         }
         let ran = cycle - start;
+        let Core {
+            upc,
+            reg,
+            sp,
+            stack,
+            sr,
+            table_busy: busy,
+            table_clean_from: clean_from,
+            ..
+        } = core;
+        *table_busy = busy;
+        *table_clean_from = clean_from;
+        self.block_ops = block_ops;
+        self.block_of = block_of;
+        self.pipe.sync(&mut self.table);
         self.pc = pc;
         self.cycle = cycle;
         self.status = unpack_status(sr);
@@ -227,4 +461,12 @@ impl Machine {
         }
         exit
     }
+}
+
+/// Counts the Am2910's data sheet events.
+#[cold]
+fn count_events(counts: &mut crate::machine::EventCounts, ev: Events) {
+    counts.push_on_full += u64::from(ev.push_on_full);
+    counts.pop_on_empty += u64::from(ev.pop_on_empty);
+    counts.empty_stack_read += u64::from(ev.empty_stack_read);
 }

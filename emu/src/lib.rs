@@ -66,6 +66,7 @@
 //! as the data sheet says.
 
 pub mod bench;
+mod block;
 pub mod builder;
 mod exec;
 mod fast;
@@ -74,6 +75,7 @@ mod kernel;
 pub mod load;
 mod machine;
 pub mod observe;
+mod pipe;
 pub mod program;
 pub mod reference;
 pub mod report;

@@ -261,11 +261,28 @@ pub struct Machine {
     /// `live` as a bit per condition code, for the fast loop.
     pub(crate) live_bits: u16,
     pub(crate) live_dirty: bool,
-    /// Per address, the table index its word computed and the `angle_generation` it is good for:
-    /// the counters and K registers change only in full steps, which move the generation on.
-    pub(crate) index_cache: Box<[(u32, u32)]>,
+    /// Per address, the table lookup its word computed (index and PROM word) and the
+    /// `angle_generation` it is good for: the counters and K registers change only in full
+    /// steps, which move the generation on, and so does plugging in a table.
+    pub(crate) index_cache: Box<[(u32, crate::pipe::Stage)]>,
+    /// The table pipeline's stages as the fast loop runs them (see `pipe`).
+    pub(crate) pipe: crate::pipe::Pipe,
     pub(crate) angle_generation: u32,
+    /// Per address, the fast loop's block there: where its words start in `block_ops` and how
+    /// many there are (packed, see `fast`), [`NO_BLOCK`] when not compiled yet, [`NOT_A_BLOCK`]
+    /// when the word cannot start one.
+    pub(crate) block_of: Box<[u32]>,
+    /// The words of the compiled blocks, one block after the other (at most one block per
+    /// address of at most `block::MAX_BLOCK` words: memory stays bounded).
+    pub(crate) block_ops: Vec<Op>,
+    /// The first cycle from which no faulting table lookup can still be in the pipeline.
+    pub(crate) table_clean_from: u64,
 }
+
+/// `Machine::block_of`: not compiled yet.
+pub(crate) const NO_BLOCK: u32 = u32::MAX;
+/// `Machine::block_of`: the word at this address cannot start a block.
+pub(crate) const NOT_A_BLOCK: u32 = u32::MAX - 1;
 
 impl Machine {
     /// A machine of `config` with `program` loaded, at power-on; the table sockets are empty.
@@ -284,6 +301,7 @@ impl Machine {
             .collect();
         // Exactly MICROSTORE_WORDS entries: the conversion cannot fail.
         let ops: Box<[Op; MICROSTORE_WORDS]> = ops.try_into().unwrap_or_else(|_| unreachable!());
+        let latency = config.table_latency;
         let mut m = Machine {
             angles: AngleUnit::new(config.counts_per_turn),
             table: TableUnit::new(config.table_latency),
@@ -314,8 +332,13 @@ impl Machine {
             live: LiveConditions::default(),
             live_bits: 0,
             live_dirty: true,
-            index_cache: vec![(0, 0); MICROSTORE_WORDS].into_boxed_slice(),
+            index_cache: vec![(0, crate::pipe::Stage::default()); MICROSTORE_WORDS]
+                .into_boxed_slice(),
+            pipe: crate::pipe::Pipe::new(latency),
             angle_generation: 1,
+            block_of: vec![NO_BLOCK; MICROSTORE_WORDS].into_boxed_slice(),
+            block_ops: Vec::new(),
+            table_clean_from: 0,
         };
         m.reset();
         Ok(m)
@@ -334,6 +357,7 @@ impl Machine {
         self.table = TableUnit::new(self.config.table_latency);
         self.table.tables = tables;
         self.table_busy = 0;
+        self.pipe = crate::pipe::Pipe::new(self.config.table_latency);
         self.timer = Timer::default();
         self.mailbox = Mailbox::new(self.config.mailbox_depth);
         self.steps = StepFormer::default();
@@ -345,10 +369,17 @@ impl Machine {
         self.fault = None;
         self.events = EventCounts::default();
         self.live_dirty = true;
+        self.table_clean_from = 0;
         self.angles_changed();
     }
 
-    /// Invalidates the fast loop's cached table indexes.
+    /// Forgets the compiled blocks (the words, breakpoints or table sockets changed).
+    pub(crate) fn blocks_changed(&mut self) {
+        self.block_ops.clear();
+        self.block_of.fill(NO_BLOCK);
+    }
+
+    /// Invalidates the fast loop's cached table indexes and words.
     #[inline]
     pub(crate) fn angles_changed(&mut self) {
         self.angle_generation = self.angle_generation.wrapping_add(1).max(1);
@@ -369,6 +400,10 @@ impl Machine {
             });
         }
         self.table.tables[slot - 1] = words;
+        self.blocks_changed();
+        // Lookups in flight read the new contents at their edges; cached words are stale.
+        self.pipe.reread(&self.table.tables);
+        self.angles_changed();
         // A settled pipeline may point at this socket: its next clock reads the new contents.
         self.table_busy = self.config.table_latency;
         Ok(())
@@ -390,6 +425,7 @@ impl Machine {
         for &a in &self.breakpoints {
             self.ops[usize::from(a)].touches |= touch::BREAK;
         }
+        self.blocks_changed();
     }
 
     /// The configuration.

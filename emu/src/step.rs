@@ -6,6 +6,7 @@ use crate::exec::{pack_status, touch, unpack_status};
 use crate::host::StepEvent;
 use crate::machine::{Fault, Machine};
 use crate::observe::CycleInfo;
+use crate::pipe::Stage;
 use isa::am2901::{AluFlags, Destination, ShiftInputs};
 use isa::am2910::{Enable, Inputs};
 use isa::machine::{LiveConditions, StatusRegister, condition, joint_index, linkage_inputs};
@@ -148,8 +149,16 @@ impl Machine {
         // 8. The table unit, indexed by the counters before the edge.
         let lookup =
             (op.tab != 0).then(|| (op.tab, self.angles.index(op.tp, op.tq, op.ts, op.tk, op.tc)));
-        if let Err(e) = self.table.clock(lookup) {
-            fault = fault.or(Some(Fault::table(e)));
+        let issue = lookup.map(|(tab, index)| Stage::lookup(&self.table.tables, tab, index));
+        if issue.is_some_and(|s| s.bad()) {
+            self.table_clean_from = self.cycle + u64::from(self.config.table_latency);
+        }
+        // A settled pipeline's clock changes nothing (the fast loop relies on the same).
+        if lookup.is_some() || self.table_busy != 0 {
+            if let Err(e) = self.table.clock(lookup) {
+                fault = fault.or(Some(Fault::table(e)));
+            }
+            self.pipe.follow(issue);
         }
         if lookup.is_some() {
             self.table_busy = self.config.table_latency - 1;

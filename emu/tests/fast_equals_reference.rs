@@ -274,3 +274,108 @@ fn long_runs_do_not_drift() {
     assert_eq!(run(&[30_000]), r.arch_state());
     assert_eq!(run(&[1, 2, 3, 5000, 7, 24_987]), r.arch_state());
 }
+
+/// A random word biased towards straight-line code (CONT, LDCT, unconditional CJP) and the
+/// status register's writers and readers, so the fast loop's blocks are long and their dropped
+/// status loads are exercised; few words leave the fast loop.
+fn block_word(r: &[u32; 27], len: u16) -> Decoded {
+    let mut w = word(r, len);
+    match r[8] % 10 {
+        0..=4 => w.seq = Instruction::CONT,
+        5 => w.seq = Instruction::LDCT,
+        6 => {
+            w.seq = Instruction::CJP;
+            w.cc = Condition::ALWAYS;
+        }
+        _ => {}
+    }
+    if r[14] % 8 != 0 {
+        w.ydst = YDest::NONE;
+    }
+    if r[25] % 4 != 0 {
+        w.stb = Strobe::NO;
+    }
+    if r[13] % 16 == 0 {
+        w.dsrc = DSource::MBOX;
+    } else if w.dsrc == DSource::MBOX {
+        w.dsrc = DSource::IMM;
+    }
+    // Half the words load the status register; a few read its carry.
+    w.sl = if r[7] % 2 == 0 {
+        StatusLoad::LOAD
+    } else {
+        StatusLoad::HOLD
+    };
+    w
+}
+
+/// Runs `case` with [`block_word`]s and breakpoints at `breaks` on the machine and the
+/// reference, slice by slice; at a breakpoint the reference runs to the same cycle.
+fn check_blocks(case: &Case, breaks: &[u16]) -> Result<(), TestCaseError> {
+    let len = case.words.len() as u16;
+    let mut image = RomImage::new();
+    for (a, r) in case.words.iter().enumerate() {
+        image.set(a, block_word(r, len).encode());
+    }
+    let (config, _) = build(case);
+    let options = Options {
+        strict: case.strict,
+    };
+    let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let mut r = Reference::new(config, image, options).unwrap();
+    // Table 2 stays an empty socket: a block stops before a lookup in it.
+    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
+        m.set_table(slot + 1, t.clone()).unwrap();
+        r.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let breaks: Vec<u16> = breaks.iter().map(|b| b % len).collect();
+    m.set_breakpoints(&breaks);
+    let mut host = Recorder::new();
+    host.queue(case.mailbox.iter().copied());
+    r.queue_mailbox(case.mailbox.iter().copied());
+    m.set_stop_request(case.stop);
+    r.set_stop_request(case.stop);
+    let mut trace = TextTrace::new(std::io::sink(), TraceFilter::all());
+    let mut target = 0;
+    for (i, &slice) in case.slices.iter().enumerate() {
+        target += slice * 7;
+        // Every other slice traced, when the case is traced: the full step between fast runs.
+        let stop_m = if case.traced && i % 2 == 1 {
+            m.run(&mut host, &mut trace, RunLimits::until(target))
+        } else {
+            m.run(&mut host, &mut (), RunLimits::until(target))
+        };
+        let stop_r = r.run(stop_m.cycle);
+        if stop_m.reason == StopReason::Breakpoint {
+            prop_assert_eq!(stop_r.reason, StopReason::CycleLimit);
+            prop_assert_eq!(stop_m.cycle, stop_r.cycle);
+            prop_assert_eq!(stop_m.address, stop_r.address);
+        } else {
+            prop_assert_eq!(stop_m, stop_r);
+        }
+        prop_assert_eq!(m.arch_state(), r.arch_state());
+        prop_assert_eq!(&host.outputs, &r.outputs);
+        prop_assert_eq!(&host.steps, &r.strobes);
+        if !matches!(
+            stop_m.reason,
+            StopReason::CycleLimit | StopReason::Breakpoint
+        ) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Straight-line programs (long blocks, dropped status loads, lookups streaming into an
+    /// empty socket, breakpoints inside blocks) equal the reference, stop for stop.
+    #[test]
+    fn blocks_equal_the_reference(
+        case in case(),
+        breaks in prop::collection::vec(any::<u16>(), 0..3),
+    ) {
+        check_blocks(&case, &breaks)?;
+    }
+}

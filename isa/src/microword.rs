@@ -735,11 +735,7 @@ impl Microword {
     pub fn with(mut self, id: FieldId, raw: u64) -> Result<Microword, FieldError> {
         let f = &FIELDS[id as usize];
         if !f.accepts(raw) {
-            return Err(FieldError::BadValue {
-                field: f.name,
-                value: raw.to_string(),
-                expected: f.expected(),
-            });
+            return Err(bad_value(f, raw));
         }
         self.put(id, raw);
         Ok(self)
@@ -842,4 +838,16 @@ pub fn reference_markdown() -> String {
         ));
     }
     s
+}
+
+/// The error of a value a field does not accept (kept out of line: [`Microword::with`] is on the
+/// assembler's hot path and inlines to a check and a store).
+#[cold]
+#[inline(never)]
+fn bad_value(f: &Field, raw: u64) -> FieldError {
+    FieldError::BadValue {
+        field: f.name,
+        value: raw.to_string(),
+        expected: f.expected(),
+    }
 }

@@ -3,18 +3,22 @@
 //!
 //! Such a line is read straight from its tokens (from the [`crate::lexer`], as every line is),
 //! without building a statement: a short field name and a plain value name are packed into
-//! integers and looked up in one probe ([`FieldNames::pair_packed`]). A value that is not a
-//! plain name or number (an expression, `.local`, `global.local`) is parsed with the general
-//! machinery. The line is committed only when every item is valid; any other line (a joined
-//! one, one with a lexical error, one with a problem) is rolled back and left to the general
-//! path, which then reports the problem. Both paths give the same program: a test assembles
-//! the examples and generated programs both ways and compares.
+//! integers and each looked up with one probe of a perfect hash ([`FieldNames::field_in`],
+//! [`FieldNames::value_in`]), and the code is set from a table ([`FieldNames::set`]). A lone
+//! symbol (`name`, `.local`, `global.local`) or number is read as the expression parser reads
+//! it; any other value (an expression) is parsed with the general machinery. The line is
+//! committed only when every item is valid; any other line (a joined one, one with a lexical
+//! error, one with a problem) is rolled back and left to the general path, which then reports
+//! the problem. Both paths give the same program: a test assembles the examples and generated
+//! programs both ways and compares.
 //!
-//! [`FieldNames::pair_packed`]: crate::names::FieldNames::pair_packed
+//! [`FieldNames::field_in`]: crate::names::FieldNames::field_in
+//! [`FieldNames::value_in`]: crate::names::FieldNames::value_in
+//! [`FieldNames::set`]: crate::names::FieldNames::set
 
 use super::{Expander, FIELDS, Kind, Tok};
 use crate::expr::{self, ExprId, ExprParser, NoSymbols, parse_number};
-use crate::names::{SymId, pack_folded};
+use crate::names::{SymId, pack_folded_in};
 use crate::program::{Ctx, Elem, Fixup, WordRec};
 
 use crate::source::{FileId, Span};
@@ -179,51 +183,67 @@ impl Expander<'_> {
         let b = text.as_bytes();
         let name_tok = toks[k];
         let (ns, ne) = (name_tok.span.start as usize, name_tok.span.end as usize);
-        let name = pack_folded(&b[ns..ne]);
+        let name = pack_folded_in(b, ns, ne);
         let vk = k + 2;
         // A plain value: one token right after the `=`, ending the item.
-        let plain = adjacent(toks, k + 1).filter(|_| adjacent(toks, vk).is_none());
-        let mut found: Option<(usize, Value)> = None;
-        let mut next = vk + 1;
-        if plain == Some(Kind::Ident) {
-            let v = toks[vk].span;
-            let (vs, ve) = (v.start as usize, v.end as usize);
-            // A plain name: one probe for (field, value) when both are short.
-            if let (Some(f), Some(p)) = (name, pack_folded(&b[vs..ve])) {
-                if let Some((row, code)) = self.fields.pair_packed(f, p) {
-                    found = Some((row, Value::Code(code)));
-                }
+        let plain = match toks.get(vk) {
+            Some(v)
+                if v.span.start == toks[k + 1].span.end
+                    && toks.get(vk + 1).is_none_or(|n| n.span.start != v.span.end) =>
+            {
+                Some(*v)
             }
-            if found.is_none() {
-                let row = self.field_row(name, &b[ns..ne])?;
-                found = Some(match FIELDS[row].values {
-                    Values::Names(_) => (row, Value::Code(self.fields.value(row, &b[vs..ve])?)),
+            _ => None,
+        };
+        let (row, value, next, last) = match plain.map(|v| (v.kind, v.span)) {
+            Some((Kind::Ident, v)) => {
+                let (vs, ve) = (v.start as usize, v.end as usize);
+                let row = self.fields.field_in(name, &b[ns..ne])?;
+                let value = match FIELDS[row].values {
+                    Values::Names(_) => {
+                        let packed = pack_folded_in(b, vs, ve);
+                        Value::Code(self.fields.value_in(row, packed, &b[vs..ve])?)
+                    }
                     _ => {
                         let sym = self.program.interner.intern(None, &text[vs..ve]);
-                        (
-                            row,
-                            Value::Expr(self.program.exprs.push(expr::Node::Sym(sym), v)),
-                        )
+                        self.symbol_value(sym, v)
                     }
-                });
+                };
+                (row, value, vk + 1, v.end)
             }
-        }
-        let (row, value) = match found {
-            Some(f) => f,
-            None => {
-                let row = self.field_row(name, &b[ns..ne])?;
+            Some((kind @ (Kind::Number | Kind::QualIdent | Kind::DotIdent), v)) => {
+                let row = self.fields.field_in(name, &b[ns..ne])?;
                 let field = &FIELDS[row];
                 if let Values::Names(_) = field.values {
                     return None;
                 }
-                if plain == Some(Kind::Number) {
-                    let v = parse_number(&text[toks[vk].span.range()]).ok()?;
-                    (row, Value::Code(field.code_of_number(v)?))
-                } else {
-                    let (value, end) = self.fast_expr(toks, vk, scope, field)?;
-                    next = end;
-                    (row, value)
+                let value_text = &text[v.range()];
+                // As the expression parser reads a lone operand.
+                let value = match kind {
+                    Kind::Number => {
+                        Value::Code(field.code_of_number(parse_number(value_text).ok()?)?)
+                    }
+                    Kind::QualIdent => {
+                        let (g, l) = value_text.split_once('.')?;
+                        let g = self.program.interner.intern(None, g);
+                        let sym = self.program.interner.intern(Some(g), l);
+                        self.symbol_value(sym, v)
+                    }
+                    _ => {
+                        let sym = self.program.interner.intern(Some(scope?), &value_text[1..]);
+                        self.symbol_value(sym, v)
+                    }
+                };
+                (row, value, vk + 1, v.end)
+            }
+            _ => {
+                let row = self.fields.field_in(name, &b[ns..ne])?;
+                let field = &FIELDS[row];
+                if let Values::Names(_) = field.values {
+                    return None;
                 }
+                let (value, next) = self.fast_expr(toks, vk, scope, field)?;
+                (row, value, next, toks[next - 1].span.end)
             }
         };
         let bit = 1u64 << (row % 64);
@@ -232,24 +252,21 @@ impl Expander<'_> {
         }
         w.seen[row / 64] |= bit;
         match value {
-            Value::Code(code) => w.word = w.word.with(FIELDS[row].id, code).ok()?,
+            Value::Code(code) => w.word = self.fields.set(w.word, row, code)?,
             Value::Expr(e) => sc.fixups.push((row as u16, e)),
         }
         if w.items == 0 {
             w.first = name_tok.span.start;
         }
         w.items += 1;
-        w.last = toks[next - 1].span.end;
+        w.last = last;
         Some(next)
     }
 
-    /// The row of a field name, packed when short.
-    #[inline(always)]
-    fn field_row(&self, packed: Option<u64>, name: &[u8]) -> Option<usize> {
-        match packed {
-            Some(p) => self.fields.field_packed(p),
-            None => self.fields.field(name),
-        }
+    /// A value that is one symbol, at `span`.
+    #[inline]
+    fn symbol_value(&mut self, sym: SymId, span: Span) -> Value {
+        Value::Expr(self.program.exprs.push(expr::Node::Sym(sym), span))
     }
 
     /// A value expression from `toks[vk]` (up to the next `=`), parsed with the general

@@ -266,6 +266,7 @@ impl Expander<'_> {
             }
             self.line(&line, Ctx::TOP);
         }
+        self.sources.set_line_starts(file, lexer.into_line_starts());
         if let Some(m) = recording {
             let end = text.len() as u32;
             self.diags.push(

@@ -189,45 +189,62 @@ impl Watched {
         peripheral: bool,
         mut sink: impl FnMut(&'static str, Value),
     ) {
-        let old = *self;
-        self.capture_core(m);
-        if peripheral {
-            self.capture_peripheral(m);
+        // The core values are compared with the machine in place (no copy of the whole state:
+        // this runs every traced cycle).
+        let ram = m.alu.registers();
+        // A bit per changed register, in one pass the compiler can vectorize.
+        let mut changed = 0u32;
+        for (r, (new, old)) in ram.iter().zip(&self.ram).enumerate() {
+            changed |= u32::from(new != old) << r;
         }
-        if self.ram != old.ram {
-            for (r, name) in RAM_NAMES.iter().enumerate() {
-                if self.ram[r] != old.ram[r] {
-                    sink(name, Value::Word(self.ram[r]));
-                }
-            }
+        while changed != 0 {
+            let r = changed.trailing_zeros() as usize;
+            changed &= changed - 1;
+            self.ram[r] = ram[r];
+            sink(RAM_NAMES[r], Value::Word(ram[r]));
         }
-        if self.q != old.q {
-            sink("q", Value::Word(self.q));
+        let q = m.alu.q();
+        if q != self.q {
+            self.q = q;
+            sink("q", Value::Word(q));
         }
-        if self.sr != old.sr {
-            sink("sr", Value::Flags(self.sr));
+        if m.status != self.sr {
+            self.sr = m.status;
+            sink("sr", Value::Flags(m.status));
         }
-        if self.cnt != old.cnt {
-            sink("cnt", Value::Address(self.cnt));
+        let cnt = m.seq.register();
+        if cnt != self.cnt {
+            self.cnt = cnt;
+            sink("cnt", Value::Address(cnt));
         }
-        if self.sp != old.sp {
-            sink("sp", Value::Count(u64::from(self.sp)));
+        let sp = m.seq.stack_pointer();
+        if sp != self.sp {
+            self.sp = sp;
+            sink("sp", Value::Count(u64::from(sp)));
         }
-        if self.tos != old.tos {
-            sink("tos", Value::Address(self.tos));
+        let tos = m.seq.tos();
+        if tos != self.tos {
+            self.tos = tos;
+            sink("tos", Value::Address(tos));
         }
-        if self.tab != old.tab {
+        if m.table.data != self.tab {
+            self.tab = m.table.data;
             sink("tab", Value::Word(self.tab));
         }
-        if self.tick != old.tick {
+        if m.timer.tick != self.tick {
+            self.tick = m.timer.tick;
             sink("tick", Value::Count(u64::from(self.tick)));
         }
-        if self.mbox != old.mbox {
-            sink("mbox", Value::Count(self.mbox as u64));
+        let mbox = m.mailbox.depth - m.mailbox.space();
+        if mbox != self.mbox {
+            self.mbox = mbox;
+            sink("mbox", Value::Count(mbox as u64));
         }
         if !peripheral {
             return;
         }
+        let old = *self;
+        self.capture_peripheral(m);
         if self.period != old.period {
             sink("period", Value::Word(self.period));
         }
@@ -358,6 +375,43 @@ fn dec_digits(mut v: u64) -> ([u8; 20], usize) {
         tmp[i] = b'0' + v as u8;
     }
     (tmp, i)
+}
+
+/// Text rendered once and appended in fixed pieces of 32 bytes (constant-size copies, not a
+/// call to `memcpy` for every short string): the bytes padded to a multiple of 32, and the
+/// real length.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Rendered {
+    chunks: Box<[[u8; 32]]>,
+    len: usize,
+}
+
+impl Rendered {
+    /// `bytes`, rendered.
+    pub(crate) fn new(bytes: &[u8]) -> Rendered {
+        let chunks = bytes
+            .chunks(32)
+            .map(|c| {
+                let mut chunk = [b' '; 32];
+                chunk[..c.len()].copy_from_slice(c);
+                chunk
+            })
+            .collect();
+        Rendered {
+            chunks,
+            len: bytes.len(),
+        }
+    }
+
+    /// Appends the text to `buf`.
+    #[inline]
+    pub(crate) fn append(&self, buf: &mut Vec<u8>) {
+        let start = buf.len();
+        for chunk in self.chunks.iter() {
+            buf.extend_from_slice(chunk);
+        }
+        buf.truncate(start + self.len);
+    }
 }
 
 /// A decimal counter kept as text: consecutive cycle numbers cost an increment, not a division.

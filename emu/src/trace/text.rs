@@ -26,7 +26,8 @@
 //!    `@push_on_full`, `@pop_on_empty`, `@empty_stack_read`, `@mailbox_empty`.
 
 use super::{
-    DecimalCounter, TraceFilter, Watched, push_address, push_dec, push_signs, push_value, push_word,
+    DecimalCounter, Rendered, TraceFilter, Watched, push_address, push_dec, push_signs, push_value,
+    push_word,
 };
 use crate::host::Flow;
 use crate::machine::Machine;
@@ -42,9 +43,9 @@ pub struct TextTrace<W: Write> {
     watched: Watched,
     buf: Vec<u8>,
     /// Per address: `AAA label+offset<pad> y=`, rendered once.
-    prefix: Vec<Box<[u8]>>,
+    prefix: Vec<Rendered>,
     /// Per address: ` | ` and the disassembly, rendered once.
-    word: Vec<Box<[u8]>>,
+    word: Vec<Rendered>,
     error: Option<std::io::Error>,
     lines: u64,
     counter: DecimalCounter,
@@ -101,14 +102,14 @@ impl<W: Write> TextTrace<W> {
                 p.extend_from_slice(place);
                 p.resize(p.len() + 16usize.saturating_sub(place.len()), b' ');
                 p.extend_from_slice(b" y=");
-                p.into_boxed_slice()
+                Rendered::new(&p)
             })
             .collect();
         self.word = (0..MICROSTORE_WORDS as u16)
             .map(|a| {
                 let mut w = b" | ".to_vec();
                 w.extend_from_slice(program.text(a).as_bytes());
-                w.into_boxed_slice()
+                Rendered::new(&w)
             })
             .collect();
     }
@@ -122,14 +123,21 @@ pub(crate) fn format_line(
     machine: &Machine,
     watched: &mut Watched,
     digits: u32,
-    (prefix, word): (&[u8], &[u8]),
+    (prefix, word): (&Rendered, &Rendered),
     counter: &mut DecimalCounter,
 ) {
-    let text = *counter.text(info.cycle);
-    // Nine columns, more for cycle numbers of ten digits and up.
-    line.extend_from_slice(&text[counter.start().min(11)..]);
+    // Nine columns, more for cycle numbers of ten digits and up. Read in place: the counter's
+    // last store was one byte, which a copy of the whole array could not take straight from
+    // the store buffer.
+    let start = counter.start().min(11);
+    let text = counter.text(info.cycle);
+    if start == 11 {
+        line.extend_from_slice(&text[11..]);
+    } else {
+        line.extend_from_slice(&text[start..]);
+    }
     line.push(b' ');
-    line.extend_from_slice(prefix);
+    prefix.append(line);
     push_word(line, info.y, digits);
     let f = info.flags;
     line.extend_from_slice(&[
@@ -145,7 +153,7 @@ pub(crate) fn format_line(
             Some(false) => b'F',
         },
     ]);
-    line.extend_from_slice(word);
+    word.append(line);
     let mut first = true;
     let mut sep = |line: &mut Vec<u8>| {
         line.extend_from_slice(if first { b" | " } else { b" " });
@@ -153,7 +161,10 @@ pub(crate) fn format_line(
     };
     watched.update(machine, info.peripheral, |name, value| {
         sep(line);
-        line.extend_from_slice(name.as_bytes());
+        // Names are two to five letters: byte by byte beats a call to `memcpy`.
+        for &b in name.as_bytes() {
+            line.push(b);
+        }
         line.push(b'=');
         push_value(line, value, digits);
     });

@@ -1,0 +1,173 @@
+//! Straight-line blocks for the fast loop: runs of fast words whose next address does not depend
+//! on the machine state, ending at the first word whose next address does (or before a word the
+//! fast loop cannot run), compiled once per entry address.
+//!
+//! A block costs one dispatch, one budget test and one Am2910 evaluation for all its words, and
+//! a status load that a later word of the same block overwrites before anything reads the status
+//! register is dropped, so its word runs a kernel without flags. Both are exact: the words still
+//! execute one by one, each at its own clock edge, and the tests compare the fast loop with the
+//! full step and the reference model cycle by cycle on random programs.
+//!
+//! A block is only entered whole (the budget must cover it), and only where no table lookup in
+//! it can fault: its words use loaded sockets (the index is taken modulo the table length, so a
+//! loaded socket never faults), and no faulting lookup is still in the table pipeline. The only
+//! fault left is the Am2910's in strict mode, at the last word, after every earlier edge.
+
+use crate::exec::{COND_ALWAYS, COND_STATUS, Op, ST_HOLD, Y_D, Y_PC, Y_ZERO, touch};
+use isa::am2910::ADDRESS_MASK;
+use isa::microword::{Linkage, MICROSTORE_WORDS};
+
+/// The longest block: bounds the compile work and the memory of the block cache.
+pub(crate) const MAX_BLOCK: usize = 32;
+
+/// Flag bits a block adds to its copies of the words ([`Op::touches`]).
+pub(crate) mod extra {
+    /// The word loads the Am2910 register from its D (`rld=LOAD` or Table I's load).
+    pub const REG_LOAD: u16 = 1 << 14;
+    /// The word decrements the Am2910 register.
+    pub const REG_DEC: u16 = 1 << 15;
+    /// A word of a block with none of these runs only its kernel (and its status load): no D
+    /// from a block, no scratchpad write, lookup, step former or register action.
+    pub const PLAIN_MASK: u16 = REG_LOAD
+        | REG_DEC
+        | super::touch::D_BLOCK
+        | super::touch::SCRATCH_WRITE
+        | super::touch::TABLE
+        | super::touch::STEP_FORMER;
+}
+
+/// How a block's last word picks the next address.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Exit {
+    /// Static: the block stopped before a word the fast loop cannot run, or at [`MAX_BLOCK`]
+    /// (the register action is in the word's flags, as for every word of the body).
+    Static(u16),
+    /// Table I gives a static action for every case the word can see: by
+    /// `pass * 2 + register_zero`, the next address in bits 15..0 and the register action
+    /// (`REG_HOLD`, `REG_LOAD`, `REG_DEC` of `exec`) in bits 31..16.
+    Choice([u32; 4]),
+    /// The Am2910 in full (stack actions, Y from the register or the stack).
+    Sequencer,
+}
+
+/// A compiled block: the words in execution order, with the block's kernels and flags; the last
+/// one carries the block's [`Exit`].
+pub(crate) type Block = Vec<Op>;
+
+/// The next address and register action of one Table I action packed as in `exec`, when it holds
+/// the stack and takes Y from uPC, D or zero.
+fn static_action(op: &Op, action: u8, address: u16) -> Option<(u16, u8)> {
+    if (action >> 3) & 3 != ST_HOLD {
+        return None;
+    }
+    let next = match action & 7 {
+        Y_PC => (address + 1) & ADDRESS_MASK,
+        Y_D => op.seq_d,
+        Y_ZERO => 0,
+        _ => return None,
+    };
+    Some((next, action >> 5))
+}
+
+/// The exit of a word whose next address depends on the state.
+fn dynamic_exit(op: &Op, address: u16) -> Exit {
+    let mut cases = [0; 4];
+    for (case, slot) in cases.iter_mut().enumerate() {
+        // ALWAYS passes: the failing cases never happen; they copy the passing ones.
+        let seen = if op.cond_mode == COND_ALWAYS {
+            case | 2
+        } else {
+            case
+        };
+        match static_action(op, op.actions[seen], address) {
+            Some((next, reg)) => *slot = u32::from(next) | u32::from(reg) << 16,
+            None => return Exit::Sequencer,
+        }
+    }
+    Exit::Choice(cases)
+}
+
+/// The next address of a word when it does not depend on the state: the Am2910 action is the
+/// same for every condition result the word can see and every register value, holds the stack,
+/// and takes Y from uPC, D or zero. Returns the next address and the register action's flag.
+fn static_next(op: &Op, address: u16) -> Option<(u16, u16)> {
+    let cases: &[usize] = if op.cond_mode == COND_ALWAYS {
+        &[2, 3]
+    } else {
+        &[0, 1, 2, 3]
+    };
+    let action = op.actions[cases[0]];
+    if cases.iter().any(|&c| op.actions[c] != action) {
+        return None;
+    }
+    let (next, reg) = static_action(op, action, address)?;
+    let reg = match reg {
+        crate::exec::REG_LOAD => extra::REG_LOAD,
+        crate::exec::REG_DEC => extra::REG_DEC,
+        _ => 0,
+    };
+    Some((next, reg))
+}
+
+/// Whether a word reads the status register (conservatively): a status condition, a carry-in
+/// from the status carry, or the CY shift linkage.
+fn reads_status(op: &Op) -> bool {
+    let cn_from_carry = op.cn_table == 0b01 || op.cn_table == 0b10;
+    op.cond_mode == COND_STATUS
+        || cn_from_carry
+        || (op.touches & touch::SHIFT != 0 && op.shift == Linkage::CY)
+}
+
+/// Compiles the block at `start`, or `None` when its first word cannot be in one (not a fast
+/// word, or a lookup in an empty socket). `loaded(tab)` says whether table `tab` is plugged in.
+pub(crate) fn compile(
+    ops: &[Op; MICROSTORE_WORDS],
+    start: u16,
+    loaded: impl Fn(u8) -> bool,
+) -> Option<Block> {
+    let mut words: Vec<Op> = Vec::new();
+    let mut address = start;
+    let mut exit = Exit::Sequencer;
+    loop {
+        let op = ops[usize::from(address) & (MICROSTORE_WORDS - 1)];
+        if op.touches & touch::NOT_FAST != 0 || (op.tab != 0 && !loaded(op.tab)) {
+            break;
+        }
+        let mut op = op;
+        op.address = address;
+        match static_next(&op, address) {
+            Some((next, reg)) => {
+                op.touches |= reg;
+                words.push(op);
+                exit = Exit::Static(next);
+                if words.len() == MAX_BLOCK {
+                    break;
+                }
+                address = next;
+            }
+            None => {
+                exit = dynamic_exit(&op, address);
+                words.push(op);
+                break;
+            }
+        }
+    }
+    if words.is_empty() {
+        return None;
+    }
+    // Status liveness, backwards from the end of the block (where it is live).
+    let mut live = true;
+    for op in words.iter_mut().rev() {
+        let writes = op.touches & touch::STATUS != 0;
+        if writes && !live {
+            op.touches &= !touch::STATUS;
+        }
+        let flags = op.touches & (touch::STATUS | touch::STEP_FORMER | touch::SHIFT_SIGN) != 0;
+        op.kernel = crate::kernel::kernel_for(&op.ctl, flags);
+        live = reads_status(op) || (live && !writes);
+    }
+    if let Some(last) = words.last_mut() {
+        last.exit = exit;
+    }
+    Some(words)
+}
