@@ -46,11 +46,14 @@ pub struct Row {
     pub orientation_worst_deg: f64,
     /// Jobs that lost tracking.
     pub lost: usize,
-    /// Static worst-case cycles of one iteration of a line segment.
-    pub static_line_cycles: u64,
+    /// The model form the accuracy comes from: `fixed` (bit-exact to the microprogram) or
+    /// `float` (a study the machine cannot run as it is).
+    pub form: String,
+    /// Static worst-case cycles of one iteration of a line segment (none for a float study).
+    pub static_line_cycles: Option<u64>,
     /// Static worst-case cycles of one iteration, every path (arcs included).
-    pub static_all_cycles: u64,
-    /// The highest iteration rate at the clock, from the line bound, Hz.
+    pub static_all_cycles: Option<u64>,
+    /// The highest iteration rate at the clock, from the line bound, Hz (NaN for a float study).
     pub max_rate_hz: f64,
     /// Iterations per output unit at that rate and 500 mm/s.
     pub iterations_per_unit_50: f64,
@@ -95,6 +98,11 @@ pub fn combinations() -> Vec<(String, Profile)> {
         "paper, constant theta2 band (0.04 mm)",
         &|p| p.theta2_band = Theta2Band::Constant,
     ));
+    out.push(with(
+        &paper,
+        "paper + azimuth/elevation rules (float study: needs a multiplier)",
+        &|p| p.azimuth_elevation = true,
+    ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
         p.dead_band.position_mm = 0.0
@@ -104,21 +112,28 @@ pub fn combinations() -> Vec<(String, Profile)> {
         "precision, unit DDA (no fraction bits)",
         &|p| p.dda_fraction_bits = 0,
     ));
-    out.push(with(&precision, "precision, ZAM theta2 lever", &|p| {
-        p.theta2_lever = Theta2Lever::Zam
-    }));
     out.push(with(
         &precision,
-        "precision, theta2 half-step band (ZAM lever)",
+        "precision, constant theta2 lever and band",
         &|p| {
-            p.theta2_lever = Theta2Lever::Zam;
-            p.theta2_band = Theta2Band::HalfStep;
+            p.theta2_lever = Theta2Lever::Constant;
+            p.theta2_band = Theta2Band::Constant;
         },
+    ));
+    out.push(with(
+        &precision,
+        "precision, ZAM theta2 lever, constant band",
+        &|p| p.theta2_band = Theta2Band::Constant,
     ));
     out.push(with(
         &precision,
         "precision, whole-clock DDA (1 phase)",
         &|p| p.dda_phases = 1,
+    ));
+    out.push(with(
+        &precision,
+        "precision + azimuth/elevation rules (float study: needs a multiplier)",
+        &|p| p.azimuth_elevation = true,
     ));
     out
 }
@@ -155,7 +170,7 @@ pub fn build(root: &Path, scratch: &Path, model: &Interpolator) -> Result<Microp
 
 /// Runs the jobs in the fixed-point model: (per-job worst path errors, worst orientation error,
 /// jobs refused or failed, jobs lost).
-fn accuracy(model: &Interpolator, jobs: &[Job]) -> (Vec<f64>, f64, usize, usize) {
+fn accuracy(model: &Interpolator, jobs: &[Job], form: Form) -> (Vec<f64>, f64, usize, usize) {
     let geometry = Geometry::PAPER;
     let rate = model.profile.max_joint_rate_rad_s();
     let results: Vec<Option<(f64, f64, bool)>> = std::thread::scope(|s| {
@@ -169,7 +184,7 @@ fn accuracy(model: &Interpolator, jobs: &[Job]) -> (Vec<f64>, f64, usize, usize)
                         .map(|job| {
                             job.check_job(&geometry, &robot::kinematics::Limits::PAPER, rate)
                                 .ok()?;
-                            let run = model.run(job, Form::Fixed).ok()?;
+                            let run = model.run(job, form).ok()?;
                             let m = measure(&run, job, &geometry, &LostCriteria::default());
                             Some((
                                 m.report.path_error_max_mm,
@@ -237,10 +252,18 @@ pub fn evaluate(
     let mut rows = Vec::new();
     for (name, profile) in combinations() {
         let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
-        let program = build(root, scratch, &model)?;
-        let line = static_line_iteration_bound(&program)?.worst_cycles;
-        let all = static_iteration_bound(&program)?.worst_cycles;
-        let (suite_err, suite_orient, _, suite_lost) = accuracy(&model, &suite);
+        // A float study has no microprogram: the machine would need a multiplier.
+        let (form, line, all) = if profile.azimuth_elevation {
+            (Form::Float, None, None)
+        } else {
+            let program = build(root, scratch, &model)?;
+            (
+                Form::Fixed,
+                Some(static_line_iteration_bound(&program)?.worst_cycles),
+                Some(static_iteration_bound(&program)?.worst_cycles),
+            )
+        };
+        let (suite_err, suite_orient, _, suite_lost) = accuracy(&model, &suite, form);
         for &feed in feeds {
             let jobs: Vec<Job> = base
                 .iter()
@@ -252,8 +275,8 @@ pub fn evaluate(
                     j
                 })
                 .collect();
-            let (err, orient, refused, lost) = accuracy(&model, &jobs);
-            let max_rate = f64::from(profile.clock_hz) / line as f64;
+            let (err, orient, refused, lost) = accuracy(&model, &jobs, form);
+            let max_rate = line.map_or(f64::NAN, |l| f64::from(profile.clock_hz) / l as f64);
             rows.push(Row {
                 name: name.clone(),
                 options: options_text(&profile),
@@ -266,6 +289,12 @@ pub fn evaluate(
                 suite_median_mm: median(&suite_err),
                 orientation_worst_deg: orient.max(suite_orient),
                 lost: lost + suite_lost,
+                form: if form == Form::Fixed {
+                    "fixed"
+                } else {
+                    "float"
+                }
+                .to_string(),
                 static_line_cycles: line,
                 static_all_cycles: all,
                 max_rate_hz: max_rate,
@@ -297,15 +326,28 @@ pub fn table(rows: &[Row]) -> String {
     let mut out = String::new();
     writeln!(
         out,
-        "| combination | feed mm/s | random jobs (refused) | random worst / median mm | suite worst / median mm | orient deg | lost | static cycles lines / all (period) | max rate at 5 MHz | it/unit at 50 / 100 cm/s |"
+        "| combination | model | feed mm/s | random jobs (refused) | random worst / median mm | suite worst / median mm | orient deg | lost | static cycles lines / all (period) | max rate at 5 MHz | it/unit at 50 / 100 cm/s |"
     )
     .unwrap();
-    writeln!(out, "|---|---|---|---|---|---|---|---|---|---|").unwrap();
+    writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|").unwrap();
     for r in rows {
+        let cycles = match (r.static_line_cycles, r.static_all_cycles) {
+            (Some(l), Some(a)) => format!("{l} / {a} ({})", r.period_cycles),
+            _ => "no microprogram".to_string(),
+        };
+        let rate = if r.max_rate_hz.is_finite() {
+            format!(
+                "{:.0} Hz | {:.1} / {:.1}",
+                r.max_rate_hz, r.iterations_per_unit_50, r.iterations_per_unit_100
+            )
+        } else {
+            "- | -".to_string()
+        };
         writeln!(
             out,
-            "| {} | {:.0} | {} ({}) | {:.4} / {:.4} | {:.4} / {:.4} | {:.4} | {} | {} / {} ({}) | {:.0} Hz | {:.1} / {:.1} |",
+            "| {} | {} | {:.0} | {} ({}) | {:.4} / {:.4} | {:.4} / {:.4} | {:.4} | {} | {} | {rate} |",
             r.name,
+            r.form,
             r.feed_mm_s,
             r.random_jobs,
             r.random_refused,
@@ -315,12 +357,7 @@ pub fn table(rows: &[Row]) -> String {
             r.suite_median_mm,
             r.orientation_worst_deg,
             r.lost,
-            r.static_line_cycles,
-            r.static_all_cycles,
-            r.period_cycles,
-            r.max_rate_hz,
-            r.iterations_per_unit_50,
-            r.iterations_per_unit_100,
+            cycles,
         )
         .unwrap();
     }
@@ -339,12 +376,12 @@ pub fn table(rows: &[Row]) -> String {
 pub fn chart(rows: &[Row]) -> Result<String, String> {
     let points: Vec<(String, f64, f64)> = rows
         .iter()
-        .map(|r| {
-            (
+        .filter_map(|r| {
+            Some((
                 format!("{} @{:.0}", r.name, r.feed_mm_s),
-                r.static_line_cycles as f64,
+                r.static_line_cycles? as f64,
                 r.random_worst_mm,
-            )
+            ))
         })
         .collect();
     robot::measure::scatter_svg(

@@ -161,6 +161,13 @@ pub struct Profile {
     /// The band of theta2's decision (`HalfStep` takes the ZAM lever).
     #[serde(default)]
     pub theta2_band: Theta2Band,
+    /// A study, in the float model only: theta1 on the azimuth error (the reference's signed
+    /// distance from the arm's vertical plane) and theta2 on the elevation error (the position
+    /// error along the direction a theta2 step moves the tool point) instead of the X/Y and Z
+    /// tests. Both need products of a reference coordinate and a trigonometric term, so the
+    /// machine would need a multiplier: the fixed-point model and the microprogram refuse it.
+    #[serde(default)]
+    pub azimuth_elevation: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
     /// runs the ramp and the accumulator, iterations 1, 2, 3 each step one line axis (x, y, z)
@@ -234,6 +241,7 @@ impl Profile {
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Zam,
             theta2_band: Theta2Band::HalfStep,
+            azimuth_elevation: false,
             dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
@@ -263,6 +271,7 @@ impl Profile {
             theta1_choice: Theta1Choice::PerIteration,
             theta2_lever: Theta2Lever::Zam,
             theta2_band: Theta2Band::HalfStep,
+            azimuth_elevation: false,
             dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),

@@ -380,6 +380,11 @@ pub enum TrackError {
         /// The kinematics error.
         source: KinematicsError,
     },
+    /// The profile asks for a rule only the float model has (`Profile::azimuth_elevation`).
+    #[error(
+        "profile {0}: the azimuth and elevation rules exist in the float model only (they need a multiplier)"
+    )]
+    FloatOnly(String),
     /// The DDA refused a segment.
     #[error("job {job}: segment {segment}: {message}")]
     Dda {
@@ -474,6 +479,9 @@ impl Interpolator {
             &job.orientation,
         );
         let rotation = job.orientation;
+        if form == Form::Fixed && self.profile.azimuth_elevation {
+            return Err(TrackError::FloatOnly(self.profile.name.clone()));
+        }
         let mut tracker: Box<dyn Tracker + '_> = match form {
             Form::Fixed => Box::new(
                 FixedTracker::new(&self.tables, &self.program, &load)

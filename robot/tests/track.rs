@@ -385,3 +385,25 @@ fn the_algorithm_document_shows_the_current_programs() {
         );
     }
 }
+
+#[test]
+fn the_azimuth_elevation_study_runs_in_float_only() {
+    let mut profile = Profile::paper();
+    profile.azimuth_elevation = true;
+    let interp = robot::track::Interpolator::new(Geometry::PAPER, &profile).unwrap();
+    let job = robot::job::default_suite()
+        .into_iter()
+        .find(|j| j.name == "edge-x-10")
+        .unwrap();
+    assert!(matches!(
+        interp.run(&job, robot::track::Form::Fixed),
+        Err(robot::track::TrackError::FloatOnly(_))
+    ));
+    let run = interp.run(&job, robot::track::Form::Float).unwrap();
+    let m = robot::measure::measure(&run, &job, &Geometry::PAPER, &Default::default());
+    assert!(
+        m.report.path_error_max_mm < 0.2,
+        "{}",
+        m.report.path_error_max_mm
+    );
+}
