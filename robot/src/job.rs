@@ -313,6 +313,9 @@ pub enum RefusalReason {
         /// Acceleration, mm/s^2.
         accel_mm_s2: f64,
     },
+    /// The path takes theta1 through +-180 degrees, the end of its range (behind the base, where
+    /// Y changes sign with X < 0): the joint would have to turn the whole way round.
+    Theta1WrapsAround,
     /// At the segment's feed a joint would need more than the allowed rate.
     JointRateTooHigh {
         /// Joint index, 0 for theta1.
@@ -388,6 +391,10 @@ impl fmt::Display for Refusal {
             } => write!(
                 f,
                 "feed ({feed_mm_s} mm/s) and acceleration ({accel_mm_s2} mm/s^2) must be positive"
+            ),
+            RefusalReason::Theta1WrapsAround => write!(
+                f,
+                "the path passes behind the base through theta1 = +-180 degrees, the end of its range; split the move the other way round the base"
             ),
             RefusalReason::JointRateTooHigh {
                 joint,
@@ -584,6 +591,7 @@ impl Job {
             let mut previous: Option<Joints> = None;
             let mut reach_reported = false;
             let mut pose_reported = false;
+            let mut wrap_reported = false;
             let mut worst_rate: Option<(f64, usize, f64, Vector3<f64>)> = None;
             for i in 0..=samples {
                 let along = ds * i as f64;
@@ -603,6 +611,14 @@ impl Job {
                 {
                     out.push(refuse(at(along, p), RefusalReason::Pose(problem)));
                     pose_reported = true;
+                }
+                // theta1 is -180..180 degrees: a jump of more than half a turn between
+                // neighbouring samples is the path crossing the range's end, not a fast turn.
+                if let (Some(q0), false) = (previous, wrap_reported) {
+                    if (q[0] - q0[0]).abs() > std::f64::consts::PI {
+                        out.push(refuse(at(along, p), RefusalReason::Theta1WrapsAround));
+                        wrap_reported = true;
+                    }
                 }
                 if let (Some(q0), true) = (previous, feed_ok && ds > 0.0) {
                     let dt = ds / spec.feed_mm_s;

@@ -486,3 +486,21 @@ fn docs_suite_table_is_fresh() {
         "docs/jobs.md's suite table is stale; it should read:\n{expected}"
     );
 }
+
+/// A path behind the base that crosses Y = 0 takes theta1 through +-180 degrees, the end of its
+/// range: refused, though every pose on the way is in range on its own.
+#[test]
+fn a_path_through_theta1_180_degrees_is_refused() {
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
+    let mut job = job_with(
+        Vector3::new(-600.0, 100.0, 100.0),
+        line(-600.0, -90.37, 100.0),
+        100.0,
+    );
+    job.orientation = turn.matrix() * tool_forward();
+    let text = refusal_text(&job, paper_rate());
+    assert!(text.contains("theta1 = +-180 degrees"), "{text}");
+    // The same line short of Y = 0 stays on one side of the range's end and runs.
+    job.segments[0].kind = line(-600.0, 20.0, 100.0);
+    job.check_job(&G, &Limits::PAPER, paper_rate()).unwrap();
+}
