@@ -58,6 +58,16 @@ enum Command {
         /// Seed of the random jobs.
         #[arg(long, default_value = "1985")]
         seed: u64,
+        /// Job files (TOML, docs/jobs.md) to run instead of the default suite and random jobs.
+        #[arg(long = "job", value_name = "FILE.toml")]
+        jobs: Vec<String>,
+        /// Write each run's joint trajectory and tool points (the model's, which the machine's
+        /// step stream equals) as CSV into DIR.
+        #[arg(long, value_name = "DIR")]
+        csv: Option<String>,
+        /// Write each run's path error along the path as SVG into DIR.
+        #[arg(long, value_name = "DIR")]
+        svg: Option<String>,
     },
     /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
     /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
@@ -102,6 +112,49 @@ fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)
+}
+
+/// The model's CSV and SVG outputs of every job a profile ran on the machine (its step stream
+/// equals the machine's, so the trajectory is the machine's): `<job>.<profile>.csv` / `.svg`.
+fn write_model_outputs(
+    reports: &[interp::suite::ProfileReport],
+    jobs: &[robot::job::Job],
+    csv: Option<&str>,
+    svg: Option<&str>,
+) -> Result<(), String> {
+    for dir in [csv, svg].into_iter().flatten() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {dir}: {e}"))?;
+    }
+    for report in reports {
+        let Some(profile) = Profile::builtin(&report.profile) else {
+            continue;
+        };
+        let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
+        for result in &report.jobs {
+            let Some(job) = jobs.iter().find(|j| j.name == result.job) else {
+                continue;
+            };
+            let run = model
+                .run(job, robot::track::Form::Fixed)
+                .map_err(|e| e.to_string())?;
+            let m = robot::measure::measure(&run, job, &Geometry::PAPER, &Default::default());
+            let stem = format!("{}.{}", job.name, profile.name);
+            if let Some(dir) = csv {
+                let path = Path::new(dir).join(format!("{stem}.csv"));
+                write_atomic(&path, &robot::measure::samples_csv(&m.samples))
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            }
+            if let Some(dir) = svg {
+                let title = format!("{} ({}): path error", job.name, profile.name);
+                let text = robot::measure::path_error_svg(&title, &m.samples)
+                    .map_err(|e| e.to_string())?;
+                let path = Path::new(dir).join(format!("{stem}.svg"));
+                write_atomic(&path, &text)
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            }
+        }
+    }
+    Ok(())
 }
 
 fn load_model(profile: &str) -> Result<Interpolator, ExitCode> {
@@ -213,9 +266,31 @@ fn main() -> ExitCode {
             json,
             random,
             seed,
+            jobs: files,
+            csv,
+            svg,
         } => {
-            let mut jobs = robot::job::default_suite();
-            jobs.extend(interp::design::random_set(random, seed, 500.0));
+            let mut jobs = Vec::new();
+            for file in &files {
+                let text = match std::fs::read_to_string(file) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        eprintln!("error: cannot read {file}: {e}");
+                        return ExitCode::from(2);
+                    }
+                };
+                match robot::job::Job::from_toml(&text, file) {
+                    Ok(j) => jobs.push(j),
+                    Err(e) => {
+                        eprintln!("{e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
+            if files.is_empty() {
+                jobs = robot::job::default_suite();
+                jobs.extend(interp::design::random_set(random, seed, 500.0));
+            }
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
             }
@@ -257,6 +332,13 @@ fn main() -> ExitCode {
                 let text = serde_json::to_string_pretty(&reports).unwrap_or_default();
                 if let Err(e) = write_atomic(Path::new(&path), &text) {
                     eprintln!("error: cannot write {path}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+            if csv.is_some() || svg.is_some() {
+                if let Err(e) = write_model_outputs(&reports, &jobs, csv.as_deref(), svg.as_deref())
+                {
+                    eprintln!("error: {e}");
                     return ExitCode::FAILURE;
                 }
             }

@@ -1,0 +1,73 @@
+//! The main job's command line: job files in, the report and the model's files out.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("interp-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn a_job_file_runs_on_the_machine_and_writes_the_models_files() {
+    let dir = scratch("ok");
+    let job = dir.join("short.toml");
+    std::fs::write(
+        &job,
+        "name = \"short\"\nstart = [600, 0, 100]\n[tool]\nrpy_deg = [180.0, -60.0, 0.0]\n\
+         [[segment]]\nkind = \"line\"\nend = [603, 1, 101]\nfeed_mm_s = 200\naccel_mm_s2 = 5000\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_interp"))
+        .current_dir(root())
+        .args(["suite", "--profile", "precision", "--job"])
+        .arg(&job)
+        .arg("--csv")
+        .arg(dir.join("csv"))
+        .arg("--svg")
+        .arg(dir.join("svg"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("short") && stdout.contains("yes"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(dir.join("csv/short.precision.csv")).unwrap();
+    assert!(csv.starts_with("iteration,"), "{csv}");
+    assert!(csv.lines().count() > 100);
+    let svg = std::fs::read_to_string(dir.join("svg/short.precision.svg")).unwrap();
+    assert!(svg.contains("<svg"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_job_file_is_reported_with_its_place_and_nothing_is_written() {
+    let dir = scratch("bad");
+    let job = dir.join("bad.toml");
+    std::fs::write(&job, "name = \"bad\"\nstart = [600, 0]\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_interp"))
+        .current_dir(root())
+        .args(["suite", "--job"])
+        .arg(&job)
+        .arg("--csv")
+        .arg(dir.join("csv"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad.toml:2:"), "{stderr}");
+    assert!(!dir.join("csv").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
