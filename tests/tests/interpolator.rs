@@ -388,3 +388,74 @@ fn the_design_space_builds_each_combination_into_the_real_microprogram() {
     }
     let _ = std::fs::remove_dir_all(&scratch);
 }
+
+#[test]
+fn the_paper_profile_meets_its_goal_on_the_fixed_seed_random_set() {
+    // Issue #7's goal for the paper profile: at most 0.15 mm on the default suite and on the
+    // fixed-seed random set of the main job (20 reachable jobs), at 50 and 100 cm/s, in fixed
+    // point (the microprogram's step stream equals the model's: the main job and the tests
+    // above check that). At 100 cm/s only the jobs the checks and the DDA accept run.
+    let p = Profile::paper();
+    let m = model(&p);
+    let set = interp::design::random_set(20, 1985, 500.0);
+    assert_eq!(set.len(), 20);
+    let rate = p.max_joint_rate_rad_s();
+    let worst =
+        |jobs: Vec<robot::job::Job>| {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = jobs
+                    .chunks(jobs.len().div_ceil(2))
+                    .map(|chunk| {
+                        let m = &m;
+                        s.spawn(move || {
+                            chunk
+                                .iter()
+                                .filter(|j| {
+                                    j.check_job(
+                                        &Geometry::PAPER,
+                                        &robot::kinematics::Limits::PAPER,
+                                        rate,
+                                    )
+                                    .is_ok()
+                                })
+                                .filter_map(|j| {
+                                    let run = m.run(j, Form::Fixed).ok()?;
+                                    let r = robot::measure::measure(
+                                        &run,
+                                        j,
+                                        &Geometry::PAPER,
+                                        &Default::default(),
+                                    )
+                                    .report;
+                                    Some((r.path_error_max_mm, j.name.clone()))
+                                })
+                                .fold(
+                                    (0.0f64, String::new()),
+                                    |a, b| if b.0 > a.0 { b } else { a },
+                                )
+                        })
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).fold(
+                    (0.0f64, String::new()),
+                    |a, b| if b.0 > a.0 { b } else { a },
+                )
+            })
+        };
+    for feed in [500.0, 1000.0] {
+        let jobs = set
+            .iter()
+            .map(|j| {
+                let mut j = j.clone();
+                for s in &mut j.segments {
+                    s.feed_mm_s = feed;
+                }
+                j
+            })
+            .collect();
+        let (e, name) = worst(jobs);
+        assert!(e <= 0.15, "{feed} mm/s: {name} errs {e:.4} mm");
+    }
+    let (e, name) = worst(default_suite());
+    assert!(e <= 0.15, "suite: {name} errs {e:.4} mm");
+}
