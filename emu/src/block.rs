@@ -14,6 +14,7 @@
 //! fault left is the Am2910's in strict mode, at the last word, after every earlier edge.
 
 use crate::exec::{COND_ALWAYS, COND_STATUS, Op, ST_HOLD, Y_D, Y_PC, Y_ZERO, touch};
+use isa::am2901::Destination;
 use isa::am2910::ADDRESS_MASK;
 use isa::microword::{Linkage, MICROSTORE_WORDS};
 
@@ -26,6 +27,9 @@ pub(crate) mod extra {
     pub const REG_LOAD: u16 = 1 << 14;
     /// The word decrements the Am2910 register.
     pub const REG_DEC: u16 = 1 << 15;
+    /// An idle word (see [`super::idles`]): a block of its own, which the fast loop
+    /// fast-forwards once the word has looped on itself long enough.
+    pub const IDLE: u16 = 1 << 13;
     /// A word of a block with none of these runs only its kernel (and its status load): no D
     /// from a block, no scratchpad write, lookup, step former or register action.
     pub const PLAIN_MASK: u16 = REG_LOAD
@@ -118,6 +122,39 @@ fn reads_status(op: &Op) -> bool {
         || (op.touches & touch::SHIFT != 0 && op.shift == Linkage::CY)
 }
 
+/// Whether a word is idle: once it loops on itself, every further cycle of it leaves the machine
+/// as it found it, so the fast loop may skip them to the end of its budget (where the timer is
+/// about to tick, an observer wants a cycle, or the run ends).
+///
+/// Its next address is itself for some condition result and register, by an action that holds
+/// the stack and does not count the register down; the condition reads no status (ALWAYS or a
+/// live input: the live inputs do not change in a fast stretch); the Am2901 writes neither RAM
+/// nor Q (`dst=NOP`); no scratchpad write, no step former; a status load only when the word reads
+/// no status (else the flags could feed back through the carry and alternate). Its D is then the
+/// same every cycle once the table pipeline has settled (the word's own lookup, the same every
+/// cycle since the counters and K registers do not change, fills it in `latency` edges, or the
+/// pipeline drains in fewer), so after `latency + 1` executions in a row the whole state is a
+/// fixed point of the word: the status register, the data register and every stage repeat, the
+/// Am2910's uPC and register hold.
+pub(crate) fn idles(op: &Op, address: u16, exit: &Exit, reg: u16) -> bool {
+    let loops = match *exit {
+        Exit::Static(next) => next == address && reg & extra::REG_DEC == 0,
+        Exit::Choice(cases) => {
+            let to_self = |c: u32| c as u16 == address;
+            cases.iter().any(|&c| to_self(c))
+                && cases
+                    .iter()
+                    .all(|&c| !to_self(c) || (c >> 16) as u8 != crate::exec::REG_DEC)
+        }
+        Exit::Sequencer => false,
+    };
+    loops
+        && op.cond_mode != COND_STATUS
+        && op.ctl.dst == Destination::NOP
+        && op.touches & (touch::SCRATCH_WRITE | touch::STEP_FORMER) == 0
+        && !(op.touches & touch::STATUS != 0 && reads_status(op))
+}
+
 /// Compiles the block at `start`, or `None` when its first word cannot be in one (not a fast
 /// word, or a lookup in an empty socket). `loaded(tab)` says whether table `tab` is plugged in.
 pub(crate) fn compile(
@@ -135,21 +172,26 @@ pub(crate) fn compile(
         }
         let mut op = op;
         op.address = address;
-        match static_next(&op, address) {
-            Some((next, reg)) => {
-                op.touches |= reg;
-                words.push(op);
-                exit = Exit::Static(next);
-                if words.len() == MAX_BLOCK {
-                    break;
-                }
-                address = next;
-            }
-            None => {
-                exit = dynamic_exit(&op, address);
-                words.push(op);
-                break;
-            }
+        let (word_exit, reg) = match static_next(&op, address) {
+            Some((next, reg)) => (Exit::Static(next), reg),
+            None => (dynamic_exit(&op, address), 0),
+        };
+        // A marked or idle word runs as a block of its own: the fast loop checks marks and
+        // idling per dispatch only.
+        let idle = idles(&op, address, &word_exit, reg);
+        let alone = idle || op.touches & touch::MARK != 0;
+        if alone && !words.is_empty() {
+            break;
+        }
+        op.touches |= reg;
+        if idle {
+            op.touches |= extra::IDLE;
+        }
+        words.push(op);
+        exit = word_exit;
+        match exit {
+            Exit::Static(next) if !alone && words.len() < MAX_BLOCK => address = next,
+            _ => break,
         }
     }
     if words.is_empty() {
@@ -163,7 +205,7 @@ pub(crate) fn compile(
             op.touches &= !touch::STATUS;
         }
         let flags = op.touches & (touch::STATUS | touch::STEP_FORMER | touch::SHIFT_SIGN) != 0;
-        op.kernel = crate::kernel::kernel_for(&op.ctl, flags);
+        op.kernel = crate::kernel::kernel_for(&op.ctl, flags, op.wide);
         live = reads_status(op) || (live && !writes);
     }
     if let Some(last) = words.last_mut() {

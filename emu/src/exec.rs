@@ -35,6 +35,8 @@ pub(crate) mod touch {
     pub const SCRATCH_WRITE: u16 = 1 << 9;
     /// D comes from a block (TAB, ANG, STEPS, SCR), not from the word.
     pub const D_BLOCK: u16 = 1 << 10;
+    /// An observer marks this address (`mark`): the word starts a block of its own.
+    pub const MARK: u16 = 1 << 11;
     /// Words the fast loop cannot run; checked with one test.
     pub const NOT_FAST: u16 = SLOW | UNPROGRAMMED | BREAK;
 }
@@ -48,6 +50,8 @@ pub(crate) struct Op {
     pub kernel: crate::kernel::Kernel,
     /// The same with the flags always computed (the full step reports them).
     pub kernel_flags: crate::kernel::Kernel,
+    /// A 32-bit datapath: the kernels have the width folded in.
+    pub wide: bool,
     /// The Am2901 control: source, function, destination, A, B.
     pub ctl: AluControl,
     /// The D value for IMM, IMMH and ZERO, already masked to the datapath.
@@ -262,9 +266,11 @@ impl Op {
         }
         let flags_needed = touches & (STATUS | STEP_FORMER | SHIFT_SIGN) != 0;
         let ctl = AluControl::new(d.src, d.alu, d.dst, d.a, d.b);
+        let wide = mask == u32::MAX;
         Op {
-            kernel: crate::kernel::kernel_for(&ctl, flags_needed),
-            kernel_flags: crate::kernel::kernel_for(&ctl, true),
+            kernel: crate::kernel::kernel_for(&ctl, flags_needed, wide),
+            kernel_flags: crate::kernel::kernel_for(&ctl, true, wide),
+            wide,
             cond_mode,
             cond_table,
             live_pass: d.pol == Polarity::TRUE,

@@ -15,6 +15,11 @@
 //! ends before it), no word in it is `SLOW` (so the mailbox, the angle counters, the limits, the
 //! stop request and the tick flip-flop do not change, and the live conditions stay valid).
 //! Scratchpad reads and writes (`dsrc=SCR`, `ydst=SCR`) run here.
+//!
+//! Two things ride on the block dispatch: the mark stamps (`mark`: a marked word is a block of
+//! its own, the test is one comparison), and the idle fast-forward (`block::idles`): once an idle
+//! word has looped on itself `latency + 1` times in a row the state is its fixed point, and the
+//! loop moves the cycle count to the end of the budget (the timer is counted down from it).
 
 use crate::block::{self, Exit, extra};
 use crate::exec::{
@@ -22,6 +27,7 @@ use crate::exec::{
     Y_F, Y_PC, Y_R, pack_status, touch, unpack_status,
 };
 use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
+use crate::mark;
 use crate::pipe::{self, Pipe, Stage};
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
@@ -298,8 +304,12 @@ impl Machine {
             scratch,
             events: counts,
             options,
+            marks,
             ..
         } = self;
+        // Consecutive executions of an idle word that looped on itself (see `block::idles`).
+        let mut idle_loops = 0u32;
+        let mut inside = marks.inside;
         let mut core = Core {
             alu,
             table,
@@ -347,6 +357,10 @@ impl Machine {
                 let first = (entry >> BLOCK_LEN_BITS) as usize;
                 let words = &block_ops[first..first + (entry & BLOCK_LEN_MASK) as usize];
                 let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
+                let marked = words[0].touches & touch::MARK != 0;
+                if mark::crosses(inside, pc, marked) {
+                    mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
+                }
                 for op in body {
                     if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
                         let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
@@ -406,10 +420,27 @@ impl Machine {
                     exit = FastExit::Fault(f);
                     break;
                 }
+                if last.touches & extra::IDLE != 0 {
+                    if pc == address {
+                        idle_loops += 1;
+                        // A fixed point now: the cycles left of the budget change nothing but
+                        // the cycle count (and the timer, counted down from it below).
+                        if idle_loops > core.latency {
+                            cycle = end;
+                        }
+                    } else {
+                        idle_loops = 0;
+                    }
+                }
             } else {
                 let op = &ops[a];
                 if op.touches & touch::NOT_FAST != 0 {
                     break;
+                }
+                idle_loops = 0;
+                let marked = op.touches & touch::MARK != 0;
+                if mark::crosses(inside, pc, marked) {
+                    mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
                 }
                 let pass = core.pass(op);
                 let fault = core.datapath(op, pc, cycle, pass);
@@ -432,6 +463,7 @@ impl Machine {
                 }
             }
         }
+        marks.inside = inside;
         let ran = cycle - start;
         let Core {
             upc,

@@ -1,7 +1,9 @@
 //! The Am2901 word for the fast loop: `isa`'s [`FastAlu`] called with its control fixed at
-//! compile time. One function per source, function, destination and "flags wanted" (1024 in
-//! all), picked per word at load: the compiler folds `FastAlu`'s selection masks for the
-//! constant control and drops the flags where nothing reads them, so a word costs what it does.
+//! compile time. One function per source, function, destination, "flags wanted" and width (any,
+//! or 32 bits through `FastAlu::evaluate_bits::<32>`; 2048 in all), picked per word at load:
+//! the compiler folds `FastAlu`'s selection masks for the constant control, the 32-bit board's
+//! mask, carry-out bit and MSB, and drops the flags where nothing reads them, so a word costs
+//! what it does.
 
 use crate::exec::{Op, SR_C, SR_N, SR_V, SR_Z};
 use crate::step::shift_inputs;
@@ -13,7 +15,7 @@ use isa::am2901::{AluControl, Destination, FastAlu, Function, ShiftInputs, Sourc
 /// cycle's C, V, N, Z packed the same way in bits 32..35 (else 0): two registers, no memory.
 pub(crate) type Kernel = fn(&mut FastAlu, &Op, u32, u8) -> u64;
 
-fn kernel<const SRC: u8, const FUNC: u8, const DST: u8, const FLAGS: bool>(
+fn kernel<const SRC: u8, const FUNC: u8, const DST: u8, const FLAGS: bool, const WIDE: bool>(
     alu: &mut FastAlu,
     op: &Op,
     d: u32,
@@ -29,7 +31,12 @@ fn kernel<const SRC: u8, const FUNC: u8, const DST: u8, const FLAGS: bool>(
     );
     let carry = sr & SR_C != 0;
     let cn = (op.cn_table >> u8::from(carry)) & 1 != 0;
-    let out = alu.evaluate(&ctl, d, cn);
+    // The 32-bit board's kernels have the width folded in too.
+    let out = if WIDE {
+        alu.evaluate_bits::<32>(&ctl, d, cn)
+    } else {
+        alu.evaluate(&ctl, d, cn)
+    };
     let shift_in = if matches!(
         dst,
         Destination::RAMQD | Destination::RAMD | Destination::RAMQU | Destination::RAMU
@@ -39,14 +46,18 @@ fn kernel<const SRC: u8, const FUNC: u8, const DST: u8, const FLAGS: bool>(
             op.shift,
             out.f,
             alu.q(),
-            alu.width().msb(),
+            if WIDE { 31 } else { alu.width().msb() },
             out.flags.n ^ out.flags.v,
             carry,
         )
     } else {
         ShiftInputs::LOW
     };
-    alu.clock(&ctl, &out, shift_in);
+    if WIDE {
+        alu.clock_bits::<32>(&ctl, &out, shift_in);
+    } else {
+        alu.clock(&ctl, &out, shift_in);
+    }
     let y = u64::from(out.y);
     if FLAGS {
         let f = out.flags;
@@ -61,55 +72,62 @@ fn kernel<const SRC: u8, const FUNC: u8, const DST: u8, const FLAGS: bool>(
 }
 
 macro_rules! by_flags {
-    ($s:literal, $f:literal, $d:literal) => {
+    ($w:literal, $s:literal, $f:literal, $d:literal) => {
         [
-            kernel::<$s, $f, $d, false> as Kernel,
-            kernel::<$s, $f, $d, true> as Kernel,
+            kernel::<$s, $f, $d, false, $w> as Kernel,
+            kernel::<$s, $f, $d, true, $w> as Kernel,
         ]
     };
 }
 macro_rules! by_dst {
-    ($s:literal, $f:literal) => {
+    ($w:literal, $s:literal, $f:literal) => {
         [
-            by_flags!($s, $f, 0),
-            by_flags!($s, $f, 1),
-            by_flags!($s, $f, 2),
-            by_flags!($s, $f, 3),
-            by_flags!($s, $f, 4),
-            by_flags!($s, $f, 5),
-            by_flags!($s, $f, 6),
-            by_flags!($s, $f, 7),
+            by_flags!($w, $s, $f, 0),
+            by_flags!($w, $s, $f, 1),
+            by_flags!($w, $s, $f, 2),
+            by_flags!($w, $s, $f, 3),
+            by_flags!($w, $s, $f, 4),
+            by_flags!($w, $s, $f, 5),
+            by_flags!($w, $s, $f, 6),
+            by_flags!($w, $s, $f, 7),
         ]
     };
 }
 macro_rules! by_func {
-    ($s:literal) => {
+    ($w:literal, $s:literal) => {
         [
-            by_dst!($s, 0),
-            by_dst!($s, 1),
-            by_dst!($s, 2),
-            by_dst!($s, 3),
-            by_dst!($s, 4),
-            by_dst!($s, 5),
-            by_dst!($s, 6),
-            by_dst!($s, 7),
+            by_dst!($w, $s, 0),
+            by_dst!($w, $s, 1),
+            by_dst!($w, $s, 2),
+            by_dst!($w, $s, 3),
+            by_dst!($w, $s, 4),
+            by_dst!($w, $s, 5),
+            by_dst!($w, $s, 6),
+            by_dst!($w, $s, 7),
+        ]
+    };
+}
+macro_rules! by_src {
+    ($w:literal) => {
+        [
+            by_func!($w, 0),
+            by_func!($w, 1),
+            by_func!($w, 2),
+            by_func!($w, 3),
+            by_func!($w, 4),
+            by_func!($w, 5),
+            by_func!($w, 6),
+            by_func!($w, 7),
         ]
     };
 }
 
-static KERNELS: [[[[Kernel; 2]; 8]; 8]; 8] = [
-    by_func!(0),
-    by_func!(1),
-    by_func!(2),
-    by_func!(3),
-    by_func!(4),
-    by_func!(5),
-    by_func!(6),
-    by_func!(7),
-];
+/// By width (any, 32 bits), source, function, destination and flags.
+static KERNELS: [[[[[Kernel; 2]; 8]; 8]; 8]; 2] = [by_src!(false), by_src!(true)];
 
-/// The kernel for a control word; `flags` when the caller reads the flags.
-pub(crate) fn kernel_for(ctl: &AluControl, flags: bool) -> Kernel {
-    KERNELS[ctl.src.code() as usize & 7][ctl.func.code() as usize & 7][ctl.dst.code() as usize & 7]
-        [usize::from(flags)]
+/// The kernel for a control word; `flags` when the caller reads the flags, `wide` for a
+/// 32-bit word (the width folded in; any width runs the other kernels).
+pub(crate) fn kernel_for(ctl: &AluControl, flags: bool, wide: bool) -> Kernel {
+    KERNELS[usize::from(wide)][ctl.src.code() as usize & 7][ctl.func.code() as usize & 7]
+        [ctl.dst.code() as usize & 7][usize::from(flags)]
 }

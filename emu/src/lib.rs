@@ -74,6 +74,7 @@ pub mod host;
 mod kernel;
 pub mod load;
 mod machine;
+pub mod mark;
 pub mod observe;
 mod pipe;
 pub mod program;
@@ -88,6 +89,7 @@ pub use machine::{
     ArchState, ConfigError, EventCounts, Fault, Machine, Options, SequencerState, Stop, StopReason,
     TableMessage, check_config,
 };
+pub use mark::{MarkEvent, MarkKind};
 pub use observe::{CycleInfo, Interest, Observer, Observers};
 pub use program::Program;
 pub use run::RunLimits;

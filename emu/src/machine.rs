@@ -277,6 +277,8 @@ pub struct Machine {
     pub(crate) block_ops: Vec<Op>,
     /// The first cycle from which no faulting table lookup can still be in the pipeline.
     pub(crate) table_clean_from: u64,
+    /// The observer's marked addresses and their events (see `mark`).
+    pub(crate) marks: crate::mark::MarkState,
 }
 
 /// `Machine::block_of`: not compiled yet.
@@ -339,6 +341,7 @@ impl Machine {
             block_of: vec![NO_BLOCK; MICROSTORE_WORDS].into_boxed_slice(),
             block_ops: Vec::new(),
             table_clean_from: 0,
+            marks: crate::mark::MarkState::default(),
         };
         m.reset();
         Ok(m)
@@ -370,6 +373,8 @@ impl Machine {
         self.events = EventCounts::default();
         self.live_dirty = true;
         self.table_clean_from = 0;
+        self.marks.inside = crate::mark::OUTSIDE;
+        self.marks.events.clear();
         self.angles_changed();
     }
 
@@ -425,6 +430,25 @@ impl Machine {
         for &a in &self.breakpoints {
             self.ops[usize::from(a)].touches |= touch::BREAK;
         }
+        self.blocks_changed();
+    }
+
+    /// Marks `addresses` for [`crate::MarkEvent`]s (the observer's [`crate::Observer::marks`]);
+    /// the first cycle after this counts as entered when its word is marked.
+    pub(crate) fn set_marks(&mut self, addresses: &[u16]) {
+        for &a in &self.marks.addresses {
+            if let Some(op) = self.ops.get_mut(usize::from(a)) {
+                op.touches &= !touch::MARK;
+            }
+        }
+        self.marks.addresses = addresses.to_vec();
+        for &a in addresses {
+            if let Some(op) = self.ops.get_mut(usize::from(a)) {
+                op.touches |= touch::MARK;
+            }
+        }
+        self.marks.inside = crate::mark::OUTSIDE;
+        self.marks.events.clear();
         self.blocks_changed();
     }
 

@@ -6,6 +6,7 @@
 
 use crate::host::{Flow, StepEvent};
 use crate::machine::Machine;
+use crate::mark::MarkEvent;
 use isa::am2901::AluFlags;
 use isa::am2910::{Events, StackOp, YSource};
 
@@ -103,6 +104,20 @@ pub trait Observer {
         let _ = machine;
         Ok(())
     }
+
+    /// Addresses whose entries and exits [`Observer::mark`] gets, in every cycle of the run,
+    /// watched or not: the fast loop stamps them without leaving the fast path (see
+    /// [`crate::mark`]). Asked once at the start of every run. The default: none.
+    fn marks(&self) -> &[u16] {
+        &[]
+    }
+
+    /// Execution entered or left one of [`Observer::marks`]. Events come in cycle order, each
+    /// before the [`Observer::cycle`] call of its cycle when that cycle is watched, and at the
+    /// latest when the run returns.
+    fn mark(&mut self, event: &MarkEvent) {
+        let _ = event;
+    }
 }
 
 /// The observer that wants nothing: runs stay in the fast loop.
@@ -119,6 +134,12 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn interest(&self, cycle: u64) -> Interest {
         (**self).interest(cycle)
     }
+    fn marks(&self) -> &[u16] {
+        (**self).marks()
+    }
+    fn mark(&mut self, event: &MarkEvent) {
+        (**self).mark(event);
+    }
     fn begin(&mut self, machine: &Machine) {
         (**self).begin(machine);
     }
@@ -134,6 +155,12 @@ impl<O: Observer + ?Sized> Observer for Box<O> {
     fn interest(&self, cycle: u64) -> Interest {
         (**self).interest(cycle)
     }
+    fn marks(&self) -> &[u16] {
+        (**self).marks()
+    }
+    fn mark(&mut self, event: &MarkEvent) {
+        (**self).mark(event);
+    }
     fn begin(&mut self, machine: &Machine) {
         (**self).begin(machine);
     }
@@ -145,20 +172,28 @@ impl<O: Observer + ?Sized> Observer for Box<O> {
     }
 }
 
-/// Several observers at once, each seeing only the cycles it wants.
+/// Several observers at once, each seeing only the cycles it wants and the events of its own
+/// marks.
 #[derive(Default)]
 pub struct Observers<'a> {
     list: Vec<&'a mut dyn Observer>,
+    /// The union of the observers' marks.
+    marks: Vec<u16>,
 }
 
 impl<'a> Observers<'a> {
     /// No observers.
     pub fn new() -> Self {
-        Observers { list: Vec::new() }
+        Observers::default()
     }
 
-    /// Adds one.
+    /// Adds one (its [`Observer::marks`] are taken now).
     pub fn push(&mut self, observer: &'a mut dyn Observer) {
+        for &a in observer.marks() {
+            if !self.marks.contains(&a) {
+                self.marks.push(a);
+            }
+        }
         self.list.push(observer);
     }
 }
@@ -196,6 +231,18 @@ impl Observer for Observers<'_> {
             }
         }
         flow
+    }
+
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+
+    fn mark(&mut self, event: &MarkEvent) {
+        for o in &mut self.list {
+            if o.marks().contains(&event.address) {
+                o.mark(event);
+            }
+        }
     }
 
     fn finish(&mut self, machine: &Machine) -> std::io::Result<()> {

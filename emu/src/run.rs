@@ -5,6 +5,7 @@ use crate::exec::touch;
 use crate::fast::FastExit;
 use crate::host::{Flow, Host, HostPort};
 use crate::machine::{Fault, Machine, Stop, StopReason};
+use crate::mark;
 use crate::observe::{CycleInfo, Interest, Observer};
 
 /// Where a run ends at the latest.
@@ -48,6 +49,9 @@ impl Machine {
         if self.feed(host) == Flow::Pause {
             return self.stop(StopReason::Paused);
         }
+        if observer.marks() != self.marks.addresses.as_slice() {
+            self.set_marks(observer.marks());
+        }
         let start = self.cycle;
         let mut info = CycleInfo::default();
         let mut watch = Interest::Idle { until: self.cycle };
@@ -81,6 +85,18 @@ impl Machine {
             }
             let budget = self.fast_budget(limits.max_cycles.min(watch.until()));
             if watch.is_active() || touches & touch::NOT_FAST != 0 || budget == 0 {
+                let marked = touches & touch::MARK != 0;
+                if mark::crosses(self.marks.inside, self.pc, marked) {
+                    let marks = &mut self.marks;
+                    mark::cross(
+                        &mut marks.events,
+                        &mut marks.inside,
+                        self.pc,
+                        marked,
+                        self.cycle,
+                    );
+                    self.deliver_marks(observer);
+                }
                 let fault = self.step_full(&mut info);
                 let mut flow = Flow::Continue;
                 if watch.is_active() && observer.cycle(&info, self) == Flow::Pause {
@@ -108,8 +124,12 @@ impl Machine {
                 if flow == Flow::Pause {
                     return self.stop(StopReason::Paused);
                 }
-            } else if let FastExit::Fault(fault) = self.run_fast(budget) {
-                return self.set_fault(fault);
+            } else {
+                let exit = self.run_fast(budget);
+                self.deliver_marks(observer);
+                if let FastExit::Fault(fault) = exit {
+                    return self.set_fault(fault);
+                }
             }
         }
     }
@@ -121,6 +141,16 @@ impl Machine {
             budget = budget.min(u64::from(self.timer.count.saturating_sub(1)));
         }
         budget
+    }
+
+    /// Hands the recorded mark events to the observer.
+    #[inline]
+    fn deliver_marks<O: Observer + ?Sized>(&mut self, observer: &mut O) {
+        if !self.marks.events.is_empty() {
+            for event in self.marks.events.drain(..) {
+                observer.mark(&event);
+            }
+        }
     }
 
     /// Offers the host the mailbox's free space.

@@ -379,3 +379,138 @@ proptest! {
         check_blocks(&case, &breaks)?;
     }
 }
+
+#[path = "common/mod.rs"]
+mod common;
+
+/// A random word, or (one in three) a word that loops on itself: mostly the wait for the timer
+/// tick (`CJP cc=TICK pol=FALSE ba=$`, with or without a lookup, a status load, an ALU write),
+/// else other self-loops that must not be fast-forwarded (RPCT counts the register down, CJS
+/// pushes, a status condition, an ALU write or a step-former latch changes state).
+fn idle_word(r: &[u32; 27], address: u16, len: u16) -> Decoded {
+    let mut w = word(r, len);
+    if address == 0 {
+        // The timer: a short period, so ticks fall inside the slices.
+        w.src = Source::DZ;
+        w.alu = Function::OR;
+        w.dsrc = DSource::IMM;
+        w.imm = (r[26] % 40) as u16;
+        w.ydst = YDest::TIMER;
+        w.seq = Instruction::CONT;
+        return w;
+    }
+    if address == 1 {
+        // The Am2910 register: RPCT loops count it down from here.
+        w.seq = Instruction::LDCT;
+        w.ba = (r[12] % 200) as u16;
+        return w;
+    }
+    if r[26] % 3 != 0 {
+        return w;
+    }
+    w.ba = address;
+    w.seq = match r[8] % 8 {
+        0..=3 => Instruction::CJP,
+        4 | 5 => Instruction::RPCT,
+        6 => Instruction::CJS,
+        _ => Instruction::CJPP,
+    };
+    w.cc = match r[9] % 8 {
+        0..=3 => Condition::TICK,
+        4 => Condition::MBOX,
+        5 => Condition::STOP,
+        6 => Condition::ALWAYS,
+        _ => Condition::Z,
+    };
+    if r[2] % 4 != 0 {
+        w.dst = Destination::NOP;
+    }
+    if r[14] % 8 != 0 {
+        w.ydst = YDest::NONE;
+    }
+    if r[25] % 4 != 0 {
+        w.stb = Strobe::NO;
+    }
+    if r[23] % 4 != 0 {
+        w.stm = StepMode::NONE;
+        w.lev = Lever::NONE;
+    }
+    if w.dsrc == DSource::MBOX && r[13] % 4 != 0 {
+        w.dsrc = DSource::TAB;
+    }
+    w
+}
+
+/// Runs `case` with [`idle_word`]s untraced (fast loop, fast-forward, marks recorded in the fast
+/// path) against the reference, and traced (every cycle through the full step, the marks derived
+/// from the executed addresses by an observer): the same stops, states, outputs and strobes, and
+/// the same mark events.
+fn check_idle(case: &Case, marks: &[u16]) -> Result<(), TestCaseError> {
+    let len = case.words.len() as u16;
+    let mut image = RomImage::new();
+    for (a, r) in case.words.iter().enumerate() {
+        image.set(a, idle_word(r, a as u16, len).encode());
+    }
+    let (config, _) = build(case);
+    let options = Options {
+        strict: case.strict,
+    };
+    let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let (mut fast, mut full) = (new(), new());
+    let mut r = Reference::new(config.clone(), image.clone(), options).unwrap();
+    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
+        fast.set_table(slot + 1, t.clone()).unwrap();
+        full.set_table(slot + 1, t.clone()).unwrap();
+        r.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let marks: Vec<u16> = marks.iter().map(|m| m % len).collect();
+    let mut recorder = common::MarkRecorder {
+        marks: marks.clone(),
+        ..Default::default()
+    };
+    let mut watcher = common::MarkWatcher {
+        marks,
+        ..Default::default()
+    };
+    let (mut host_fast, mut host_full) = (Recorder::new(), Recorder::new());
+    host_fast.queue(case.mailbox.iter().copied());
+    host_full.queue(case.mailbox.iter().copied());
+    r.queue_mailbox(case.mailbox.iter().copied());
+    fast.set_stop_request(case.stop);
+    full.set_stop_request(case.stop);
+    r.set_stop_request(case.stop);
+    let mut target = 0;
+    for &slice in &case.slices {
+        target += slice * 5;
+        let stop_fast = fast.run(&mut host_fast, &mut recorder, RunLimits::until(target));
+        let stop_full = full.run(&mut host_full, &mut watcher, RunLimits::until(target));
+        let stop_r = r.run(target);
+        prop_assert_eq!(stop_fast, stop_r);
+        prop_assert_eq!(stop_full, stop_r);
+        prop_assert_eq!(fast.arch_state(), r.arch_state());
+        prop_assert_eq!(full.arch_state(), r.arch_state());
+        prop_assert_eq!(&host_fast.outputs, &r.outputs);
+        prop_assert_eq!(&host_fast.steps, &r.strobes);
+        prop_assert_eq!(&host_full.steps, &r.strobes);
+        prop_assert_eq!(&recorder.events, &watcher.derived);
+        prop_assert_eq!(&watcher.events, &watcher.derived);
+        if stop_fast.reason != StopReason::CycleLimit {
+            break;
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// Programs with waits for the timer tick and other self-loops, with marks: the fast loop's
+    /// fast-forward and mark stamps equal the reference and an observer of every cycle.
+    #[test]
+    fn idle_fast_forward_and_marks_equal_the_reference(
+        case in case(),
+        marks in prop::collection::vec(any::<u16>(), 0..6),
+    ) {
+        check_idle(&case, &marks)?;
+    }
+}

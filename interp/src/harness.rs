@@ -344,11 +344,16 @@ pub fn wait_words(program: &Microprogram) -> Vec<u16> {
 /// segment load at a segment's end counts to the iteration that ended it; the job load before the
 /// first iteration does not count. An iteration longer than the timer period shows as such: the
 /// tick is already set when the next wait is reached.
+///
+/// It watches no cycle: the emulator stamps the entries and exits of the wait words and of the
+/// words after them (`emu::Observer::marks`) without leaving its fast path.
 #[derive(Debug, Clone, Default)]
 pub struct IterationMeter {
     wait: Vec<bool>,
-    busy: u64,
-    started: bool,
+    marks: Vec<u16>,
+    start: Option<u64>,
+    waited: u64,
+    wait_from: Option<u64>,
     /// Busy cycles of each iteration, in order.
     pub iterations: Vec<u64>,
 }
@@ -356,38 +361,66 @@ pub struct IterationMeter {
 impl IterationMeter {
     /// A meter for the program's wait words.
     pub fn new(program: &Microprogram) -> Result<IterationMeter, HarnessError> {
-        let mut wait = vec![false; isa::microword::MICROSTORE_WORDS + 1];
+        let words = isa::microword::MICROSTORE_WORDS;
+        let mut wait = vec![false; words];
+        let mut marks = Vec::new();
         for a in wait_words(program) {
             wait[usize::from(a)] = true;
+            marks.push(a);
+            marks.push(((usize::from(a) + 1) % words) as u16);
         }
+        marks.sort_unstable();
+        marks.dedup();
         Ok(IterationMeter {
             wait,
+            marks,
             ..IterationMeter::default()
         })
     }
 }
 
 impl emu::Observer for IterationMeter {
-    fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
-        let a = usize::from(info.address);
-        if self.wait[a] {
-            return emu::Flow::Continue;
-        }
-        if a > 0 && self.wait[a - 1] {
-            if self.started {
-                self.iterations.push(self.busy);
-            }
-            self.started = true;
-            self.busy = 0;
-        }
-        if self.started {
-            self.busy += 1;
-            if info.halted {
-                self.iterations.push(self.busy);
-                self.started = false;
-            }
-        }
+    fn interest(&self, _cycle: u64) -> emu::Interest {
+        emu::Interest::Idle { until: u64::MAX }
+    }
+
+    fn cycle(&mut self, _info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
         emu::Flow::Continue
+    }
+
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+
+    fn mark(&mut self, e: &emu::MarkEvent) {
+        use emu::MarkKind::{Enter, Leave};
+        match (self.wait[usize::from(e.address)], e.kind) {
+            (true, Enter) => self.wait_from = Some(e.cycle),
+            (true, Leave) => {
+                if let Some(from) = self.wait_from.take() {
+                    self.waited += e.cycle - from;
+                }
+            }
+            // The word after a wait: an iteration starts (and the one before it ends).
+            (false, Enter) => {
+                if let Some(start) = self.start {
+                    self.iterations.push(e.cycle - start - self.waited);
+                }
+                self.start = Some(e.cycle);
+                self.waited = 0;
+            }
+            (false, Leave) => {}
+        }
+    }
+
+    fn finish(&mut self, machine: &Machine) -> std::io::Result<()> {
+        // The last iteration ends with the halt, whose cycle it counts.
+        if machine.is_halted() {
+            if let Some(start) = self.start.take() {
+                self.iterations.push(machine.cycles() - start - self.waited);
+            }
+        }
+        Ok(())
     }
 }
 

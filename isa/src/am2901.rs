@@ -1258,7 +1258,34 @@ impl FastAlu {
     ///   inputs of an adder complements all its carries, so V is again the overflow of W.
     #[inline]
     pub fn evaluate(&self, ctl: &AluControl, d: u32, cn: bool) -> AluOutputs {
-        let mask = self.mask;
+        self.evaluate_in(ctl, d, cn, self.mask, self.bits, self.msb)
+    }
+
+    /// [`evaluate`](Self::evaluate) with the width a constant, `BITS` (4 to 32 in steps of 4,
+    /// checked at compile time), so the compiler folds the width's mask, carry-out bit and MSB
+    /// into the code: for a caller that knows its width when it is built (the emulator's
+    /// kernels for the 32-bit board). For a word of `BITS` bits the result is
+    /// [`evaluate`](Self::evaluate)'s. The width is not checked at run time (that would cost
+    /// what the constant saves): on a word of another width this computes a `BITS`-bit word on
+    /// the same registers, which is still total, and [`clock_bits`](Self::clock_bits) keeps
+    /// the registers masked to the word's own width.
+    #[inline]
+    pub fn evaluate_bits<const BITS: u32>(&self, ctl: &AluControl, d: u32, cn: bool) -> AluOutputs {
+        const { assert!(BITS >= 4 && BITS <= 32 && BITS % 4 == 0) };
+        self.evaluate_in(ctl, d, cn, u32::MAX >> (32 - BITS), BITS, BITS - 1)
+    }
+
+    /// `evaluate` for a width given as its mask, bit count and MSB index.
+    #[inline(always)]
+    fn evaluate_in(
+        &self,
+        ctl: &AluControl,
+        d: u32,
+        cn: bool,
+        mask: u32,
+        bits: u32,
+        msb: u32,
+    ) -> AluOutputs {
         let a = self.ram[ctl.a_index()];
         let b = self.ram[ctl.b_index()];
         let [r_a, r_d, s_a, s_b, s_q] = SOURCE_MASKS[ctl.src as usize & 7];
@@ -1268,8 +1295,8 @@ impl FastAlu {
 
         let carry_in = cn ^ row.invert_carry;
         let sum = u64::from(r) + u64::from(s) + u64::from(carry_in);
-        let carry_out = (sum >> self.bits) & 1 != 0;
-        let carry_into_msb = ((r ^ s ^ sum as u32) >> self.msb) & 1 != 0;
+        let carry_out = (sum >> bits) & 1 != 0;
+        let carry_into_msb = ((r ^ s ^ sum as u32) >> msb) & 1 != 0;
 
         let f = ((sum as u32 & row.take_sum)
             | ((((r ^ s) & row.take_xor) | (r & s & row.take_and)) ^ row.flip))
@@ -1283,7 +1310,7 @@ impl FastAlu {
 
         let y_from_a = if ctl.dst.y_is_ram_a() { mask } else { 0 };
         let y = (a & y_from_a) | (f & !y_from_a);
-        let f_msb = (f >> self.msb) & 1 != 0;
+        let f_msb = (f >> msb) & 1 != 0;
         AluOutputs {
             y,
             f,
@@ -1298,7 +1325,7 @@ impl FastAlu {
                 f & 1 != 0,
                 f_msb,
                 self.q & 1 != 0,
-                (self.q >> self.msb) & 1 != 0,
+                (self.q >> msb) & 1 != 0,
             ),
         }
     }
@@ -1307,12 +1334,43 @@ impl FastAlu {
     /// width; this cycle's [`evaluate`](Self::evaluate) result) and the word-end shift inputs.
     #[inline]
     pub fn clock(&mut self, ctl: &AluControl, out: &AluOutputs, shift_in: ShiftInputs) {
-        let mask = self.mask;
+        self.clock_in(ctl, out, shift_in, self.mask, self.bits);
+    }
+
+    /// [`clock`](Self::clock) with the width a constant, as
+    /// [`evaluate_bits`](Self::evaluate_bits): for a word of `BITS` bits the same edge. What it
+    /// writes is also masked to the word's own width, so RAM and Q stay in range whatever
+    /// `BITS` is (one mask of the word's, not three, and no variable shift).
+    #[inline]
+    pub fn clock_bits<const BITS: u32>(
+        &mut self,
+        ctl: &AluControl,
+        out: &AluOutputs,
+        shift_in: ShiftInputs,
+    ) {
+        const { assert!(BITS >= 4 && BITS <= 32 && BITS % 4 == 0) };
+        let own = self.mask;
+        self.clock_in(ctl, out, shift_in, u32::MAX >> (32 - BITS), BITS);
+        let b = ctl.b_index();
+        self.ram[b] &= own;
+        self.q &= own;
+    }
+
+    /// `clock` for a width given as its mask and bit count.
+    #[inline(always)]
+    fn clock_in(
+        &mut self,
+        ctl: &AluControl,
+        out: &AluOutputs,
+        shift_in: ShiftInputs,
+        mask: u32,
+        bits: u32,
+    ) {
         let f = out.f & mask;
         let b = ctl.b_index();
         let row = &LOAD_ROWS[ctl.dst as usize & 7];
         let extend = |word: u32, msb_in: bool, lsb_in: bool| {
-            (u64::from(msb_in) << (self.bits + 1)) | (u64::from(word) << 1) | u64::from(lsb_in)
+            (u64::from(msb_in) << (bits + 1)) | (u64::from(word) << 1) | u64::from(lsb_in)
         };
         let ram = (extend(f, shift_in.ram3, shift_in.ram0) >> row.ram_shift) as u32 & mask;
         self.ram[b] = (ram & row.ram_write) | (self.ram[b] & !row.ram_write);

@@ -24,6 +24,34 @@ fn as_word(out: &SliceOutputs) -> AluOutputs {
     }
 }
 
+/// `FastAlu::evaluate_bits` with `BITS` the word's own width: the constant-width form.
+fn evaluate_const(fast: &FastAlu, ctl: &AluControl, d: u32, cn: bool) -> AluOutputs {
+    match fast.width().bits() {
+        4 => fast.evaluate_bits::<4>(ctl, d, cn),
+        8 => fast.evaluate_bits::<8>(ctl, d, cn),
+        12 => fast.evaluate_bits::<12>(ctl, d, cn),
+        16 => fast.evaluate_bits::<16>(ctl, d, cn),
+        20 => fast.evaluate_bits::<20>(ctl, d, cn),
+        24 => fast.evaluate_bits::<24>(ctl, d, cn),
+        28 => fast.evaluate_bits::<28>(ctl, d, cn),
+        _ => fast.evaluate_bits::<32>(ctl, d, cn),
+    }
+}
+
+/// `FastAlu::clock_bits` with `BITS` the word's own width.
+fn clock_const(fast: &mut FastAlu, ctl: &AluControl, out: &AluOutputs, shift_in: ShiftInputs) {
+    match fast.width().bits() {
+        4 => fast.clock_bits::<4>(ctl, out, shift_in),
+        8 => fast.clock_bits::<8>(ctl, out, shift_in),
+        12 => fast.clock_bits::<12>(ctl, out, shift_in),
+        16 => fast.clock_bits::<16>(ctl, out, shift_in),
+        20 => fast.clock_bits::<20>(ctl, out, shift_in),
+        24 => fast.clock_bits::<24>(ctl, out, shift_in),
+        28 => fast.clock_bits::<28>(ctl, out, shift_in),
+        _ => fast.clock_bits::<32>(ctl, out, shift_in),
+    }
+}
+
 fn same_registers(slice: &Am2901, fast: &FastAlu) -> bool {
     slice.q() as u32 == fast.q()
         && slice
@@ -70,6 +98,7 @@ fn exhaustive_for_source(src: Source, a: u8, b: u8) -> u64 {
                 for cn in [false, true] {
                     let by_slice = slice.evaluate(&ctl, d, cn);
                     let by_fast = fast.evaluate(&ctl, d.into(), cn);
+                    assert_eq!(evaluate_const(&fast, &ctl, d.into(), cn), by_fast);
                     if as_word(&by_slice) != by_fast {
                         panic!(
                             "{ctl:?} A={a_word:X} B={b_word:X} Q={q:X} D={d:X} Cn={cn}: slice {by_slice:?}, fast {by_fast:?}"
@@ -79,8 +108,11 @@ fn exhaustive_for_source(src: Source, a: u8, b: u8) -> u64 {
                         bits + func.code() as u32 * 3 + dst.code() as u32 * 5 + cn as u32 * 7;
                     let shift_in = shift_inputs_from_bits(pattern);
                     let (mut slice_after, mut fast_after) = (slice, fast.clone());
+                    let mut const_after = fast.clone();
                     slice_after.clock(&ctl, &by_slice, shift_in);
                     fast_after.clock(&ctl, &by_fast, shift_in);
+                    clock_const(&mut const_after, &ctl, &by_fast, shift_in);
+                    assert_eq!(const_after, fast_after);
                     if !same_registers(&slice_after, &fast_after) {
                         panic!(
                             "clock {ctl:?} A={a_word:X} B={b_word:X} Q={q:X} D={d:X} Cn={cn} {shift_in:?}: slice {slice_after:?}, fast {fast_after:?}"
@@ -144,8 +176,11 @@ fn four_bits_clock_exhaustive() {
                         let by_slice = slice.evaluate(&ctl, f, false);
                         let by_fast = fast.evaluate(&ctl, f.into(), false);
                         assert_eq!(as_word(&by_slice), by_fast);
+                        let mut constant = fast.clone();
                         slice.clock(&ctl, &by_slice, shift_in);
                         fast.clock(&ctl, &by_fast, shift_in);
+                        clock_const(&mut constant, &ctl, &by_fast, shift_in);
+                        assert_eq!(constant, fast);
                         assert!(
                             same_registers(&slice, &fast),
                             "{dst} F={f:X} Q={q:X} B={old_b:X} {shift_in:?}: {slice:?} {fast:?}"
@@ -189,8 +224,12 @@ fn wide_words_match_the_slice_model_on_random_vectors() {
                 let by_fast = fast.evaluate(&ctl, d, cn);
                 let at = || format!("{width} {ctl:?} D={d:X} Cn={cn}");
                 assert_eq!(by_fast, by_slices, "{}", at());
+                assert_eq!(evaluate_const(&fast, &ctl, d, cn), by_fast, "{}", at());
+                let mut constant = fast.clone();
                 slices.clock(&ctl, &by_slices, shift_in);
                 fast.clock(&ctl, &by_fast, shift_in);
+                clock_const(&mut constant, &ctl, &by_fast, shift_in);
+                assert_eq!(constant, fast, "{}", at());
                 for reg in 0..16u8 {
                     assert_eq!(
                         fast.ram(reg),
@@ -243,6 +282,7 @@ fn random_programs_keep_every_model_in_step() {
         let mut ripple = SliceWord::new(width, CarryMode::Ripple);
         let mut lookahead = SliceWord::new(width, CarryMode::Lookahead);
         let mut fast = FastAlu::new(width);
+        let mut constant = FastAlu::new(width);
         let mut carry = false;
         for _ in 0..CYCLES {
             let ctl = AluControl::new(
@@ -257,6 +297,15 @@ fn random_programs_keep_every_model_in_step() {
             let by_fast = fast.step(&ctl, d, carry, |out| linkage(style, out));
             let by_ripple = ripple.step(&ctl, d, carry, |out| linkage(style, out));
             let by_lookahead = lookahead.step(&ctl, d, carry, |out| linkage(style, out));
+            let by_constant = evaluate_const(&constant, &ctl, d, carry);
+            clock_const(
+                &mut constant,
+                &ctl,
+                &by_constant,
+                linkage(style, &by_constant),
+            );
+            assert_eq!(by_constant, by_fast, "{width} {ctl:?}");
+            assert_eq!(constant, fast, "{width} after {ctl:?}");
             assert_eq!(by_fast, by_ripple, "{width} {ctl:?}");
             assert_eq!(by_lookahead, by_ripple, "{width} {ctl:?}");
             for reg in 0..16u8 {
@@ -283,4 +332,25 @@ fn random_programs_keep_every_model_in_step() {
         }
     }
     assert_eq!(cycles, 8 * CYCLES);
+}
+
+/// The constant-width form on a word of another width (a caller's mistake) stays total and
+/// keeps RAM and Q masked to the word's own width.
+#[test]
+fn the_constant_form_at_another_width_keeps_the_registers_in_range() {
+    let mut rng = Rng::new(0x2901_0005);
+    for width in Width::ALL.into_iter().filter(|w| w.bits() != 32) {
+        let mut alu = FastAlu::new(width);
+        for (src, func, dst) in all_controls() {
+            let ctl = AluControl::new(src, func, dst, rng.below(16) as u8, rng.below(16) as u8);
+            let (d, cn, shift_in) = (rng.next_u32(), rng.bool(), rng.shift_inputs());
+            let out = alu.evaluate_bits::<32>(&ctl, d, cn);
+            alu.clock_bits::<32>(&ctl, &out, shift_in);
+            assert!(
+                alu.registers().iter().all(|&r| r & !width.mask() == 0)
+                    && alu.q() & !width.mask() == 0,
+                "{width} {ctl:?}: {alu:?}"
+            );
+        }
+    }
 }

@@ -39,3 +39,71 @@ pub fn addresses(trace: &str) -> Vec<u16> {
         })
         .collect()
 }
+
+/// An observer that watches no cycle and records the mark events of `marks` (the fast path).
+#[derive(Debug, Default)]
+pub struct MarkRecorder {
+    pub marks: Vec<u16>,
+    pub events: Vec<emu::MarkEvent>,
+}
+
+impl emu::Observer for MarkRecorder {
+    fn interest(&self, _cycle: u64) -> emu::Interest {
+        emu::Interest::Idle { until: u64::MAX }
+    }
+    fn cycle(&mut self, _info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
+        emu::Flow::Continue
+    }
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+    fn mark(&mut self, event: &emu::MarkEvent) {
+        self.events.push(*event);
+    }
+}
+
+/// An observer of every cycle that derives the mark events of `marks` from the executed
+/// addresses (`derived`), and also records the ones the machine gives it (`events`).
+#[derive(Debug, Default)]
+pub struct MarkWatcher {
+    pub marks: Vec<u16>,
+    pub previous: Option<u16>,
+    pub derived: Vec<emu::MarkEvent>,
+    pub events: Vec<emu::MarkEvent>,
+}
+
+impl emu::Observer for MarkWatcher {
+    fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
+        let (a, cycle) = (info.address, info.cycle);
+        if let Some(p) = self.previous {
+            if p != a && self.marks.contains(&p) {
+                self.derived.push(emu::MarkEvent {
+                    address: p,
+                    cycle,
+                    kind: emu::MarkKind::Leave,
+                });
+            }
+        }
+        if self.marks.contains(&a) && self.previous != Some(a) {
+            self.derived.push(emu::MarkEvent {
+                address: a,
+                cycle,
+                kind: emu::MarkKind::Enter,
+            });
+        }
+        self.previous = Some(a);
+        // The machine hands a cycle's events over before the cycle's call.
+        assert_eq!(
+            self.events.len(),
+            self.derived.len(),
+            "events of cycle {cycle}"
+        );
+        emu::Flow::Continue
+    }
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+    fn mark(&mut self, event: &emu::MarkEvent) {
+        self.events.push(*event);
+    }
+}
