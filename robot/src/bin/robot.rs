@@ -9,8 +9,9 @@
 //! robot program [--profile ...] [--update-doc docs/algorithm.md]
 //! ```
 //!
-//! Without `--job` it runs the built-in default suite (plus `--random` jobs: lines and arcs from
-//! `robot::random`, with a table per region after the summary). Every job is checked first at every
+//! Without `--job` it runs the built-in default suite and 20 fixed-seed random reachable jobs
+//! (`--random N` / `--seed S` change them: lines and arcs from `robot::random`, with a table per
+//! region after the summary); with `--job`, only the given jobs (and `--random N` if asked). Every job is checked first at every
 //! profile and feed: a refused job prints its refusal, the others still run, and the exit status
 //! is 1. Files are written only when every job ran, each to a temporary file in its target
 //! directory that is renamed into place at the end.
@@ -93,11 +94,13 @@ struct ReportArgs {
     #[arg(long = "job", value_name = "FILE.toml", num_args = 1..)]
     jobs: Vec<PathBuf>,
     /// Add N random reachable jobs (3-D lines and 2-D arcs across the working range, region by
-    /// region) at 500 mm/s (see `robot::random`); fewer if some region finds no job.
-    #[arg(long, value_name = "N", default_value = "0")]
-    random: usize,
+    /// region) at 500 mm/s (see `robot::random`); fewer if some region finds no job. The
+    /// default: 20 (of seed 1985, the fixed-seed set the main job `interp suite` adds too)
+    /// without `--job`, none with it.
+    #[arg(long, value_name = "N")]
+    random: Option<usize>,
     /// Seed of the random jobs.
-    #[arg(long, default_value = "1")]
+    #[arg(long, default_value = "1985")]
     seed: u64,
     /// Run only the random jobs, not the default suite.
     #[arg(long)]
@@ -251,20 +254,23 @@ fn report(args: &ReportArgs) -> Result<bool, String> {
     } else {
         jobs(&args.jobs)?
     };
-    if args.random > 0 {
+    let count = args
+        .random
+        .unwrap_or(if args.jobs.is_empty() { 20 } else { 0 });
+    if count > 0 {
         // Checked at 500 mm/s against the slowest profile, so that every profile runs the same
         // jobs; at a higher --feed-scale the checks below may refuse some.
         let rate = profiles
             .iter()
             .map(Profile::max_joint_rate_rad_s)
             .fold(f64::INFINITY, f64::min);
-        let spec = RandomSpec::new(args.random, args.seed, rate);
+        let spec = RandomSpec::new(count, args.seed, rate);
         let random = random_jobs(&spec, &geometry);
-        if random.len() < args.random {
+        if random.len() < count {
             println!(
                 "random jobs: {} of {} found (some region found no job within {} draws)",
                 random.len(),
-                args.random,
+                count,
                 spec.attempts_per_job
             );
         }
