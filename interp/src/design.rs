@@ -227,6 +227,19 @@ fn median(v: &[f64]) -> f64 {
     s[s.len() / 2]
 }
 
+/// The jobs with every segment's feed set to `feed_mm_s`.
+pub fn at_feed(jobs: &[Job], feed_mm_s: f64) -> Vec<Job> {
+    jobs.iter()
+        .map(|j| {
+            let mut j = j.clone();
+            for s in &mut j.segments {
+                s.feed_mm_s = feed_mm_s;
+            }
+            j
+        })
+        .collect()
+}
+
 /// The random set the report (and the tests) use: `count` jobs of `seed` at `feed_mm_s`, checked
 /// at the slower of the two built-in profiles' joint rates.
 pub fn random_set(count: usize, seed: u64, feed_mm_s: f64) -> Vec<Job> {
@@ -265,16 +278,7 @@ pub fn evaluate(
         };
         let (suite_err, suite_orient, _, suite_lost) = accuracy(&model, &suite, form);
         for &feed in feeds {
-            let jobs: Vec<Job> = base
-                .iter()
-                .map(|j| {
-                    let mut j = j.clone();
-                    for s in &mut j.segments {
-                        s.feed_mm_s = feed;
-                    }
-                    j
-                })
-                .collect();
+            let jobs = at_feed(&base, feed);
             let (err, orient, refused, lost) = accuracy(&model, &jobs, form);
             let max_rate = line.map_or(f64::NAN, |l| f64::from(profile.clock_hz) / l as f64);
             rows.push(Row {

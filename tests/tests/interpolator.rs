@@ -108,12 +108,7 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
             "{name}: an iteration took {worst} of {period} cycles"
         );
         // One 0.1 mm increment at 500 mm/s is 10 iterations: 1,000 cycles at 5 MHz.
-        let per_increment = meter
-            .iterations
-            .windows(10)
-            .map(|w| w.iter().sum::<u64>())
-            .max()
-            .unwrap();
+        let per_increment = worst_increment(&meter.iterations);
         assert!(
             per_increment <= 1000,
             "{name}: {per_increment} cycles for one increment"
@@ -149,6 +144,15 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
     assert!(line * 10 <= 1000);
 }
 
+/// The most cycles any 10 successive iterations take: one output-unit increment at 500 mm/s.
+fn worst_increment(iterations: &[u64]) -> u64 {
+    iterations
+        .windows(10)
+        .map(|w| w.iter().sum::<u64>())
+        .max()
+        .unwrap()
+}
+
 #[test]
 fn precision_lines_fit_fifty_cycles_measured_and_on_every_path() {
     // The phased line loop (microcode/loop4.uasm): 100,000 iterations/s at 5 MHz leave 50 cycles.
@@ -165,12 +169,7 @@ fn precision_lines_fit_fifty_cycles_measured_and_on_every_path() {
             "{name}: an iteration took {worst} of {period} cycles"
         );
         // One 0.05 mm increment at 500 mm/s is 10 iterations: 500 cycles at 5 MHz.
-        let per_increment = meter
-            .iterations
-            .windows(10)
-            .map(|w| w.iter().sum::<u64>())
-            .max()
-            .unwrap();
+        let per_increment = worst_increment(&meter.iterations);
         assert!(
             per_increment <= 500,
             "{name}: {per_increment} cycles for one increment"
@@ -443,17 +442,7 @@ fn the_paper_profile_meets_its_goal_on_the_fixed_seed_random_set() {
             })
         };
     for feed in [500.0, 1000.0] {
-        let jobs = set
-            .iter()
-            .map(|j| {
-                let mut j = j.clone();
-                for s in &mut j.segments {
-                    s.feed_mm_s = feed;
-                }
-                j
-            })
-            .collect();
-        let (e, name) = worst(jobs);
+        let (e, name) = worst(interp::design::at_feed(&set, feed));
         assert!(e <= 0.15, "{feed} mm/s: {name} errs {e:.4} mm");
     }
     let (e, name) = worst(default_suite());
