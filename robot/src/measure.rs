@@ -468,7 +468,8 @@ pub fn path_error_svg(title: &str, samples: &[Sample]) -> Result<String, PlotErr
     Ok(svg)
 }
 
-/// A labelled scatter chart as an SVG document: one point `(label, x, y)` each.
+/// A labelled scatter chart as an SVG document: one point `(label, x, y)` each, numbered, with
+/// the numbers' labels listed beside the chart (points that share a place stay readable).
 pub fn scatter_svg(
     title: &str,
     x_desc: &str,
@@ -478,13 +479,14 @@ pub fn scatter_svg(
     use plotters::prelude::*;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (1000, 600)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (1300, 640)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| PlotError(e.to_string()))?;
+        let (plot, legend) = root.split_horizontally(760);
         let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
         let x_max = points.iter().map(|p| finite(p.1)).fold(1.0, f64::max) * 1.15;
         let y_max = points.iter().map(|p| finite(p.2)).fold(1e-3, f64::max) * 1.15;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, ("sans-serif", 16))
             .margin(14)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -497,12 +499,25 @@ pub fn scatter_svg(
             .draw()
             .map_err(|e| PlotError(e.to_string()))?;
         chart
-            .draw_series(points.iter().map(|(label, x, y)| {
+            .draw_series(points.iter().enumerate().map(|(i, (_, x, y))| {
                 EmptyElement::at((finite(*x), finite(*y)))
                     + Circle::new((0, 0), 4, BLUE.filled())
-                    + Text::new(label.clone(), (6, -6), ("sans-serif", 11))
+                    + Text::new(
+                        format!("{}", i + 1),
+                        (6, -6 - 11 * (i as i32 % 3)),
+                        ("sans-serif", 11),
+                    )
             }))
             .map_err(|e| PlotError(e.to_string()))?;
+        for (i, (label, _, _)) in points.iter().enumerate() {
+            legend
+                .draw(&Text::new(
+                    format!("{}: {label}", i + 1),
+                    (4, 40 + 18 * i as i32),
+                    ("sans-serif", 12),
+                ))
+                .map_err(|e| PlotError(e.to_string()))?;
+        }
         root.present().map_err(|e| PlotError(e.to_string()))?;
     }
     Ok(svg)
