@@ -37,7 +37,8 @@ pub(crate) mod extra {
         | super::touch::D_BLOCK
         | super::touch::SCRATCH_WRITE
         | super::touch::TABLE
-        | super::touch::STEP_FORMER;
+        | super::touch::STEP_FORMER
+        | super::touch::BOARD;
 }
 
 /// How a block's last word picks the next address.
@@ -151,7 +152,7 @@ pub(crate) fn idles(op: &Op, address: u16, exit: &Exit, reg: u16) -> bool {
     loops
         && op.cond_mode != COND_STATUS
         && op.ctl.dst == Destination::NOP
-        && op.touches & (touch::SCRATCH_WRITE | touch::STEP_FORMER) == 0
+        && op.touches & (touch::SCRATCH_WRITE | touch::STEP_FORMER | touch::BOARD) == 0
         && !(op.touches & touch::STATUS != 0 && reads_status(op))
 }
 
@@ -189,8 +190,10 @@ pub(crate) fn compile(
         }
         words.push(op);
         exit = word_exit;
+        // A strobe ends the block: the fast stretch returns after it, so the host sees it.
+        let strobes = op.stb == isa::microword::Strobe::STEP;
         match exit {
-            Exit::Static(next) if !alone && words.len() < MAX_BLOCK => address = next,
+            Exit::Static(next) if !alone && !strobes && words.len() < MAX_BLOCK => address = next,
             _ => break,
         }
     }

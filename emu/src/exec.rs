@@ -12,8 +12,8 @@ use isa::microword::{
 
 /// Flag bits of an [`Op`].
 pub(crate) mod touch {
-    /// The fast loop leaves this word to the full step (host-visible effects, Y-bus
-    /// destinations, the mailbox, JMAP, strobes).
+    /// The fast loop leaves this word to the full step (host-visible effects other than the
+    /// strobe, Y-bus destinations other than SCR and TACK, the mailbox, JMAP).
     pub const SLOW: u16 = 1 << 0;
     /// Nothing is programmed here: fetching it is a fault.
     pub const UNPROGRAMMED: u16 = 1 << 1;
@@ -37,6 +37,9 @@ pub(crate) mod touch {
     pub const D_BLOCK: u16 = 1 << 10;
     /// An observer marks this address (`mark`): the word starts a block of its own.
     pub const MARK: u16 = 1 << 11;
+    /// `ydst=TACK` (the timer's tick flip-flop clears) or `stb=STEP` (the step strobe: the
+    /// angle counters count, the host is called): board effects the fast loop runs itself.
+    pub const BOARD: u16 = 1 << 12;
     /// Words the fast loop cannot run; checked with one test.
     pub const NOT_FAST: u16 = SLOW | UNPROGRAMMED | BREAK;
 }
@@ -186,11 +189,13 @@ impl Op {
         } & mask;
         let mut touches = 0;
         let slow = d.dsrc == DSource::MBOX
-            || !matches!(d.ydst, YDest::NONE | YDest::SCR)
-            || d.stb == Strobe::STEP
+            || !matches!(d.ydst, YDest::NONE | YDest::SCR | YDest::TACK)
             || d.seq == Instruction::JMAP;
         if slow {
             touches |= SLOW;
+        }
+        if d.ydst == YDest::TACK || d.stb == Strobe::STEP {
+            touches |= BOARD;
         }
         if d.ydst == YDest::SCR {
             touches |= SCRATCH_WRITE;

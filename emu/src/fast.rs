@@ -11,10 +11,13 @@
 //! model: the tests run all three on random programs (and on straight-line programs that make
 //! long blocks) and compare the state cycle by cycle.
 //!
-//! Invariants the caller keeps for a stretch of fast cycles: the timer does not tick (the budget
-//! ends before it), no word in it is `SLOW` (so the mailbox, the angle counters, the limits, the
-//! stop request and the tick flip-flop do not change, and the live conditions stay valid).
-//! Scratchpad reads and writes (`dsrc=SCR`, `ydst=SCR`) run here.
+//! Invariants the caller keeps for a stretch of fast cycles: no word in it is `SLOW` (so the
+//! mailbox, the limits, the K registers and the stop request do not change). The loop itself
+//! keeps the rest: the timer's tick edges end segments of the stretch (the `TICK` input sets
+//! there), `ydst=TACK` clears it, and a step strobe (`stb=STEP`, which moves the angle counters)
+//! ends the stretch after its edge and leaves its event for the run to hand to the host, so the
+//! angle conditions and the cached lookups are never used stale. Scratchpad reads and writes
+//! (`dsrc=SCR`, `ydst=SCR`) run here.
 //!
 //! Two things ride on the block dispatch: the mark stamps (`mark`: a marked word is a block of
 //! its own, the test is one comparison), and the idle fast-forward (`block::idles`): once an idle
@@ -26,15 +29,17 @@ use crate::exec::{
     COND_ALWAYS, COND_STATUS, Op, REG_DEC, REG_LOAD, SR_N, SR_Z, ST_CLEAR, ST_POP, ST_PUSH, Y_D,
     Y_F, Y_PC, Y_R, pack_status, touch, unpack_status,
 };
+use crate::host::StepEvent;
 use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
 use crate::mark;
 use crate::pipe::{self, Pipe, Stage};
+use crate::step::count_steps;
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
 use isa::machine::{
     AngleUnit, Scratchpad, StatusRegister, StepFormer, TableUnit, condition, joint_index,
 };
-use isa::microword::{Condition, DSource, MICROSTORE_WORDS, Polarity};
+use isa::microword::{Condition, DSource, MICROSTORE_WORDS, Polarity, Strobe, YDest};
 
 /// Why the fast loop returned.
 pub(crate) enum FastExit {
@@ -64,8 +69,10 @@ struct Core<'m> {
     table_busy: u32,
     /// `Machine::table_clean_from` for the stretch.
     table_clean_from: u64,
-    angles: &'m AngleUnit,
+    angles: &'m mut AngleUnit,
     steps: &'m mut StepFormer,
+    /// The fault register holds motion (a strobe steps no joint); it changes only in full steps.
+    hold: bool,
     scratch: &'m mut Scratchpad,
     index_cache: &'m mut [(u32, Stage)],
     pipe: &'m mut Pipe,
@@ -126,7 +133,7 @@ impl Core<'_> {
             let stage = if slot.0 == self.generation {
                 slot.1
             } else {
-                let index = self.angles.index(op.tp, op.tq, op.ts, op.tk, op.tc);
+                let index = table_index(self.angles, op);
                 let stage = Stage::lookup(&self.table.tables, op.tab, index);
                 *slot = (self.generation, stage);
                 stage
@@ -155,7 +162,22 @@ impl Core<'_> {
                 pass && op.cond_mode != COND_ALWAYS,
             );
         }
+        if op.touches & touch::BOARD != 0 && op.ydst == YDest::TACK {
+            // The tick flip-flop clears (a tick at this edge wins: it is set after the word).
+            self.live &= !TICK_BIT;
+        }
         fault
+    }
+
+    /// The step strobe of the word executing in `cycle`, after its step former latches have
+    /// clocked: the step latch loads, the angle counters count (the caller ends the stretch, so
+    /// no cached index or live input is used after it).
+    #[cold]
+    #[inline(never)]
+    fn strobe(&mut self, cycle: u64) -> StepEvent {
+        let steps = self.steps.strobe(self.hold);
+        count_steps(self.angles, &steps);
+        StepEvent { cycle, steps }
     }
 
     /// A word of a block: only its kernel and status load when it has nothing else to do and
@@ -241,6 +263,49 @@ impl Core<'_> {
     }
 }
 
+/// `AngleUnit::index` without its divisions: the counters and K registers are counts in
+/// `0..n` (every writer wraps them), so each sum of two is below `2n` and one subtraction
+/// reduces it. A strobe moves the counters every iteration, so the lookups after it miss the
+/// index cache and take this path.
+#[inline]
+fn table_index(angles: &AngleUnit, op: &Op) -> u32 {
+    use isa::microword::{AngleSel, Quarter, Sign};
+    let n = angles.n;
+    let reduce = |v: u32| if v >= n { v - n } else { v };
+    let c = &angles.counters;
+    let angle = |sel: AngleSel| match sel {
+        AngleSel::ZERO => 0,
+        AngleSel::T1 => c[0],
+        AngleSel::T2 => c[1],
+        AngleSel::T3 => c[2],
+        AngleSel::T4 => c[3],
+        AngleSel::T5 => c[4],
+        AngleSel::T6 => c[5],
+        AngleSel::T23 => reduce(c[1] + c[2]),
+        AngleSel::T34 => reduce(c[2] + c[3]),
+        AngleSel::T234 => reduce(reduce(c[1] + c[2]) + c[3]),
+    };
+    debug_assert!(c.iter().chain(&angles.k).all(|&v| v < n));
+    let q = angle(op.tq);
+    let q = if op.ts == Sign::MINUS {
+        reduce(n - q)
+    } else {
+        q
+    };
+    let k = angles.k[usize::from(op.tk) & (angles.k.len() - 1)];
+    let off = if op.tc == Quarter::COS { n / 4 } else { 0 };
+    reduce(reduce(reduce(angle(op.tp) + q) + k) + off)
+}
+
+/// The `TICK` condition's bit in the live bits.
+const TICK_BIT: u16 = 1 << Condition::TICK as u16;
+
+/// Whether a word strobes the step outputs.
+#[inline(always)]
+fn strobes(op: &Op) -> bool {
+    op.touches & touch::BOARD != 0 && op.stb == Strobe::STEP
+}
+
 /// The fault of a lookup whose read fails.
 #[cold]
 fn table_fault(table: &TableUnit, stage: Stage) -> Fault {
@@ -273,7 +338,10 @@ fn sequencer_fault(ev: Events, address: u16) -> Fault {
 }
 
 impl Machine {
-    /// Runs at most `budget` fast cycles; stops before a word the fast loop cannot run.
+    /// Runs at most `budget` fast cycles; stops before a word the fast loop cannot run, and
+    /// after a strobe (left in `fast_strobe` for the run to hand to the host). The timer ticks
+    /// inside: a stretch runs in segments that end at its tick edges, where the `TICK` input
+    /// sets.
     pub(crate) fn run_fast(&mut self, budget: u64) -> FastExit {
         if self.live_dirty {
             self.live = self.live_conditions();
@@ -282,7 +350,17 @@ impl Machine {
         }
         let variant = self.seq.variant();
         let start = self.cycle;
-        let end = start.saturating_add(budget);
+        let limit = start.saturating_add(budget);
+        let period = self.timer.period;
+        // The cycle at whose edge the timer ticks next (never without a period).
+        let mut tick_cycle = if period == 0 {
+            u64::MAX
+        } else {
+            start + u64::from(self.timer.count.max(1)) - 1
+        };
+        let mut end = limit.min(tick_cycle.saturating_add(1));
+        let mut strobe = None;
+        let mut stopped = false;
         let mut pc = self.pc;
         let mut cycle = start;
         let mut exit = FastExit::Done;
@@ -302,6 +380,7 @@ impl Machine {
             angles,
             steps,
             scratch,
+            fault_register,
             events: counts,
             options,
             marks,
@@ -317,6 +396,7 @@ impl Machine {
             table_clean_from: *table_clean_from,
             angles,
             steps,
+            hold: *fault_register != 0,
             scratch,
             index_cache,
             pipe,
@@ -331,146 +411,174 @@ impl Machine {
             stack,
             sr: pack_status(&self.status),
         };
-        while cycle < end {
-            let a = usize::from(pc) & (MICROSTORE_WORDS - 1);
-            let mut entry = block_of[a];
-            if entry == NO_BLOCK {
-                let tables = &core.table.tables;
-                entry = match block::compile(ops, pc, |tab| {
-                    tables
-                        .get(usize::from(tab).wrapping_sub(1))
-                        .is_some_and(|t| !t.is_empty())
-                }) {
-                    Some(block) => {
-                        let start = block_ops.len() as u32;
-                        block_ops.extend_from_slice(&block);
-                        start << BLOCK_LEN_BITS | block.len() as u32
-                    }
-                    None => NOT_A_BLOCK,
-                };
-                block_of[a] = entry;
-            }
-            let whole = entry != NOT_A_BLOCK
-                && u64::from(entry & BLOCK_LEN_MASK) <= end - cycle
-                && cycle >= core.table_clean_from;
-            if whole {
-                let first = (entry >> BLOCK_LEN_BITS) as usize;
-                let words = &block_ops[first..first + (entry & BLOCK_LEN_MASK) as usize];
-                let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
-                let marked = words[0].touches & touch::MARK != 0;
-                if mark::crosses(inside, pc, marked) {
-                    mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
-                }
-                for op in body {
-                    if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
-                        let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
-                        if op.touches & touch::STATUS != 0 {
-                            core.sr = (result >> 32) as u8;
+        loop {
+            while cycle < end {
+                let a = usize::from(pc) & (MICROSTORE_WORDS - 1);
+                let mut entry = block_of[a];
+                if entry == NO_BLOCK {
+                    let tables = &core.table.tables;
+                    entry = match block::compile(ops, pc, |tab| {
+                        tables
+                            .get(usize::from(tab).wrapping_sub(1))
+                            .is_some_and(|t| !t.is_empty())
+                    }) {
+                        Some(block) => {
+                            let start = block_ops.len() as u32;
+                            block_ops.extend_from_slice(&block);
+                            start << BLOCK_LEN_BITS | block.len() as u32
                         }
-                    } else {
-                        let pass = op.touches & touch::STEP_FORMER != 0 && core.pass(op);
-                        // No table fault inside a block (see `block`).
-                        let _ = core.datapath(op, op.address, cycle, pass);
-                        core.sequence_static(op);
+                        None => NOT_A_BLOCK,
+                    };
+                    block_of[a] = entry;
+                }
+                let whole = entry != NOT_A_BLOCK
+                    && u64::from(entry & BLOCK_LEN_MASK) <= end - cycle
+                    && cycle >= core.table_clean_from;
+                if whole {
+                    let first = (entry >> BLOCK_LEN_BITS) as usize;
+                    let words = &block_ops[first..first + (entry & BLOCK_LEN_MASK) as usize];
+                    let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
+                    let marked = words[0].touches & touch::MARK != 0;
+                    if mark::crosses(inside, pc, marked) {
+                        mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
+                    }
+                    for op in body {
+                        if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
+                            let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
+                            if op.touches & touch::STATUS != 0 {
+                                core.sr = (result >> 32) as u8;
+                            }
+                        } else {
+                            let pass = op.touches & touch::STEP_FORMER != 0 && core.pass(op);
+                            // No table fault inside a block (see `block`).
+                            let _ = core.datapath(op, op.address, cycle, pass);
+                            core.sequence_static(op);
+                        }
+                        cycle += 1;
+                    }
+                    let address = last.address;
+                    let pass = core.pass(last);
+                    let fault = core.block_word(last, cycle, pass);
+                    if strobes(last) {
+                        strobe = Some(core.strobe(cycle));
                     }
                     cycle += 1;
-                }
-                let address = last.address;
-                let pass = core.pass(last);
-                let fault = core.block_word(last, cycle, pass);
-                cycle += 1;
-                match last.exit {
-                    Exit::Static(next) => {
-                        core.sequence_static(last);
-                        core.upc = (next + 1) & ADDRESS_MASK;
-                        pc = next;
-                    }
-                    Exit::Choice(cases) => {
-                        // Branches, not an index: the host predicts them and runs ahead into
-                        // the next block instead of waiting for the condition.
-                        let case = match (pass, core.reg == 0) {
-                            (false, false) => cases[0],
-                            (false, true) => cases[1],
-                            (true, false) => cases[2],
-                            (true, true) => cases[3],
-                        };
-                        match case >> 16 {
-                            REG_LOAD_U32 => core.reg = last.seq_d,
-                            REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
-                            _ => {}
+                    match last.exit {
+                        Exit::Static(next) => {
+                            core.sequence_static(last);
+                            core.upc = (next + 1) & ADDRESS_MASK;
+                            pc = next;
                         }
-                        pc = case as u16;
-                        core.upc = (pc + 1) & ADDRESS_MASK;
-                    }
-                    Exit::Sequencer => {
-                        // uPC holds the last word's address + 1 (CI is tied high).
-                        core.upc = (address + 1) & ADDRESS_MASK;
-                        let (y, ev) = core.sequence(last, pass);
-                        pc = y;
-                        if ev.any() {
-                            count_events(counts, ev);
-                            if options.strict {
-                                exit = FastExit::Fault(sequencer_fault(ev, address));
-                                break;
+                        Exit::Choice(cases) => {
+                            // Branches, not an index: the host predicts them and runs ahead into
+                            // the next block instead of waiting for the condition.
+                            let case = match (pass, core.reg == 0) {
+                                (false, false) => cases[0],
+                                (false, true) => cases[1],
+                                (true, false) => cases[2],
+                                (true, true) => cases[3],
+                            };
+                            match case >> 16 {
+                                REG_LOAD_U32 => core.reg = last.seq_d,
+                                REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
+                                _ => {}
+                            }
+                            pc = case as u16;
+                            core.upc = (pc + 1) & ADDRESS_MASK;
+                        }
+                        Exit::Sequencer => {
+                            // uPC holds the last word's address + 1 (CI is tied high).
+                            core.upc = (address + 1) & ADDRESS_MASK;
+                            let (y, ev) = core.sequence(last, pass);
+                            pc = y;
+                            if ev.any() {
+                                count_events(counts, ev);
+                                if options.strict {
+                                    exit = FastExit::Fault(sequencer_fault(ev, address));
+                                    stopped = true;
+                                    break;
+                                }
                             }
                         }
                     }
-                }
-                if let Some(f) = fault {
-                    exit = FastExit::Fault(f);
-                    break;
-                }
-                if last.touches & extra::IDLE != 0 {
-                    if pc == address {
-                        idle_loops += 1;
-                        // A fixed point now: the cycles left of the budget change nothing but
-                        // the cycle count (and the timer, counted down from it below).
-                        if idle_loops > core.latency {
-                            cycle = end;
+                    if let Some(f) = fault {
+                        exit = FastExit::Fault(f);
+                        stopped = true;
+                        break;
+                    }
+                    if strobe.is_some() {
+                        stopped = true;
+                        break;
+                    }
+                    if last.touches & extra::IDLE != 0 {
+                        if pc == address {
+                            idle_loops += 1;
+                            // A fixed point now: the cycles left of the budget change nothing but
+                            // the cycle count (and the timer, counted down from it below).
+                            if idle_loops > core.latency {
+                                cycle = end;
+                            }
+                        } else {
+                            idle_loops = 0;
                         }
-                    } else {
-                        idle_loops = 0;
+                    }
+                } else {
+                    let op = &ops[a];
+                    if op.touches & touch::NOT_FAST != 0 {
+                        stopped = true;
+                        break;
+                    }
+                    idle_loops = 0;
+                    let marked = op.touches & touch::MARK != 0;
+                    if mark::crosses(inside, pc, marked) {
+                        mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
+                    }
+                    let pass = core.pass(op);
+                    let fault = core.datapath(op, pc, cycle, pass);
+                    if strobes(op) {
+                        strobe = Some(core.strobe(cycle));
+                    }
+                    let (y, ev) = core.sequence(op, pass);
+                    cycle += 1;
+                    let address = pc;
+                    pc = y;
+                    if let Some(f) = fault {
+                        exit = FastExit::Fault(f);
+                    }
+                    if ev.any() {
+                        count_events(counts, ev);
+                        // The Am2910's fault at the same edge comes first, as in the full step.
+                        if options.strict {
+                            exit = FastExit::Fault(sequencer_fault(ev, address));
+                        }
+                    }
+                    if !matches!(exit, FastExit::Done) || strobe.is_some() {
+                        stopped = true;
+                        break;
                     }
                 }
-            } else {
-                let op = &ops[a];
-                if op.touches & touch::NOT_FAST != 0 {
-                    break;
-                }
+            }
+            // The tick edge ends a segment: the TICK input sets after the word there (and after
+            // its TACK, which the tick wins over), and the timer reloads.
+            if cycle > tick_cycle {
+                core.live |= TICK_BIT;
+                tick_cycle += u64::from(period);
+                end = limit.min(tick_cycle.saturating_add(1));
+                // The live inputs changed: an idle word's fixed point may be another one.
                 idle_loops = 0;
-                let marked = op.touches & touch::MARK != 0;
-                if mark::crosses(inside, pc, marked) {
-                    mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
-                }
-                let pass = core.pass(op);
-                let fault = core.datapath(op, pc, cycle, pass);
-                let (y, ev) = core.sequence(op, pass);
-                cycle += 1;
-                let address = pc;
-                pc = y;
-                if let Some(f) = fault {
-                    exit = FastExit::Fault(f);
-                }
-                if ev.any() {
-                    count_events(counts, ev);
-                    // The Am2910's fault at the same edge comes first, as in the full step.
-                    if options.strict {
-                        exit = FastExit::Fault(sequencer_fault(ev, address));
-                    }
-                }
-                if !matches!(exit, FastExit::Done) {
-                    break;
-                }
+            }
+            if stopped || cycle >= limit {
+                break;
             }
         }
         marks.inside = inside;
-        let ran = cycle - start;
         let Core {
             upc,
             reg,
             sp,
             stack,
             sr,
+            live,
             table_busy: busy,
             table_clean_from: clean_from,
             ..
@@ -487,10 +595,20 @@ impl Machine {
             .with_register(reg)
             .with_stack(&stack[..usize::from(sp)])
             .with_upc(upc);
-        // The timer counted down through the stretch without reaching its tick.
-        if self.timer.period != 0 {
-            self.timer.count -= ran as u32;
+        // The timer counted down through the stretch (and reloaded at its ticks).
+        if period != 0 {
+            self.timer.count = (tick_cycle + 1 - cycle) as u32;
         }
+        let tick = live & TICK_BIT != 0;
+        self.timer.tick = tick;
+        self.live.tick = tick;
+        self.live_bits = live;
+        if strobe.is_some() {
+            // The counters moved: the cached lookups and the angle conditions are stale.
+            self.angles_changed();
+            self.live_dirty = true;
+        }
+        self.fast_strobe = strobe;
         exit
     }
 }

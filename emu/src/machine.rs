@@ -279,6 +279,8 @@ pub struct Machine {
     pub(crate) table_clean_from: u64,
     /// The observer's marked addresses and their events (see `mark`).
     pub(crate) marks: crate::mark::MarkState,
+    /// The strobe the last fast stretch ended with, for the run to hand to the host.
+    pub(crate) fast_strobe: Option<crate::host::StepEvent>,
 }
 
 /// `Machine::block_of`: not compiled yet.
@@ -342,6 +344,7 @@ impl Machine {
             block_ops: Vec::new(),
             table_clean_from: 0,
             marks: crate::mark::MarkState::default(),
+            fast_strobe: None,
         };
         m.reset();
         Ok(m)
@@ -375,6 +378,7 @@ impl Machine {
         self.table_clean_from = 0;
         self.marks.inside = crate::mark::OUTSIDE;
         self.marks.events.clear();
+        self.fast_strobe = None;
         self.angles_changed();
     }
 

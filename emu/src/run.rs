@@ -127,20 +127,25 @@ impl Machine {
             } else {
                 let exit = self.run_fast(budget);
                 self.deliver_marks(observer);
+                // A strobe ends the stretch: the host sees it after its edge, as from the full
+                // step (and before a fault at the same edge).
+                let mut flow = Flow::Continue;
+                if let Some(event) = self.fast_strobe.take() {
+                    flow = host.step(&event);
+                }
                 if let FastExit::Fault(fault) = exit {
                     return self.set_fault(fault);
+                }
+                if flow == Flow::Pause {
+                    return self.stop(StopReason::Paused);
                 }
             }
         }
     }
 
-    /// How many cycles the fast loop may run before `limit`: the timer must not tick inside.
+    /// How many cycles the fast loop may run before `limit` (it runs the timer's ticks itself).
     fn fast_budget(&self, limit: u64) -> u64 {
-        let mut budget = limit.saturating_sub(self.cycle);
-        if self.timer.period != 0 {
-            budget = budget.min(u64::from(self.timer.count.saturating_sub(1)));
-        }
-        budget
+        limit.saturating_sub(self.cycle)
     }
 
     /// Hands the recorded mark events to the observer.

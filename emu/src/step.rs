@@ -9,7 +9,9 @@ use crate::observe::CycleInfo;
 use crate::pipe::Stage;
 use isa::am2901::{AluFlags, Destination, ShiftInputs};
 use isa::am2910::{Enable, Inputs};
-use isa::machine::{LiveConditions, StatusRegister, condition, joint_index, linkage_inputs};
+use isa::machine::{
+    AngleUnit, LiveConditions, StatusRegister, condition, joint_index, linkage_inputs,
+};
 use isa::microword::{DSource, Strobe, YDest};
 
 /// The Am2910 inputs for a word: /CCEN and CC from the condition (`None` = ALWAYS), D from the
@@ -229,7 +231,7 @@ impl Machine {
         );
         let strobe = (op.stb == Strobe::STEP).then(|| {
             let steps = self.steps.strobe(self.fault_register != 0);
-            self.count_steps(&steps);
+            count_steps(&mut self.angles, &steps);
             StepEvent {
                 cycle: self.cycle,
                 steps,
@@ -254,43 +256,18 @@ impl Machine {
             strobe,
             halted,
             scratch,
-            peripheral: op.touches & (touch::SLOW | touch::STEP_FORMER) != 0,
+            peripheral: op.touches & (touch::SLOW | touch::STEP_FORMER | touch::BOARD) != 0,
         };
         self.cycle += 1;
         // The live inputs change only through slow words (mailbox, angles, limits, timer) and
         // the timer's own tick.
-        if op.touches & touch::SLOW != 0 || self.timer.tick != tick_before {
+        if op.touches & touch::SLOW != 0 || self.timer.tick != tick_before || strobe.is_some() {
             self.live_dirty = true;
         }
         if matches!(op.ydst, YDest::ANG | YDest::KREG) || strobe.is_some() {
             self.angles_changed();
         }
         fault
-    }
-
-    /// The angle counters count the strobed steps, modulo a turn.
-    #[inline]
-    pub(crate) fn count_steps(&mut self, steps: &[i8; isa::machine::JOINTS]) {
-        let n = self.angles.n;
-        for (c, &s) in self.angles.counters.iter_mut().zip(steps) {
-            *c = match s {
-                1 => {
-                    if *c + 1 >= n {
-                        0
-                    } else {
-                        *c + 1
-                    }
-                }
-                -1 => {
-                    if *c == 0 {
-                        n - 1
-                    } else {
-                        *c - 1
-                    }
-                }
-                _ => *c,
-            };
-        }
     }
 
     /// Counts the Am2910's events; in strict mode the first is a fault.
@@ -313,5 +290,30 @@ impl Machine {
         } else {
             Some(Fault::EmptyStackRead { address })
         }
+    }
+}
+
+/// The angle counters count the strobed steps, modulo a turn.
+#[inline]
+pub(crate) fn count_steps(angles: &mut AngleUnit, steps: &[i8; isa::machine::JOINTS]) {
+    let n = angles.n;
+    for (c, &s) in angles.counters.iter_mut().zip(steps) {
+        *c = match s {
+            1 => {
+                if *c + 1 >= n {
+                    0
+                } else {
+                    *c + 1
+                }
+            }
+            -1 => {
+                if *c == 0 {
+                    n - 1
+                } else {
+                    *c - 1
+                }
+            }
+            _ => *c,
+        };
     }
 }

@@ -514,3 +514,150 @@ proptest! {
         check_idle(&case, &marks)?;
     }
 }
+
+/// A random word of an iteration loop: a short timer period at word 0, then mostly waits for
+/// the tick, timer acknowledges (`ydst=TACK`, some at the tick's own edge), step former writes,
+/// step strobes (`stb=STEP`, which move the angle counters under the table lookups and the
+/// angle conditions), scratchpad writes and reads, lookups and branches on the live inputs, so
+/// that the fast loop runs them between ticks and across them.
+fn iteration_word(r: &[u32; 27], address: u16, len: u16) -> Decoded {
+    let mut w = idle_word(r, address, len);
+    if address < 2 {
+        return w;
+    }
+    if w.dsrc == DSource::MBOX {
+        w.dsrc = DSource::SCR;
+    }
+    w.ydst = match r[14] % 8 {
+        0..=2 => YDest::TACK,
+        3 => YDest::SCR,
+        4 if r[14] % 64 == 4 => YDest::OUT,
+        _ => YDest::NONE,
+    };
+    w.stb = if r[25] % 3 == 0 {
+        Strobe::STEP
+    } else {
+        Strobe::NO
+    };
+    if w.seq == Instruction::JMAP {
+        w.seq = Instruction::CONT;
+    }
+    if r[9] % 4 == 0 {
+        w.cc = match r[9] / 4 % 5 {
+            0 => Condition::TICK,
+            1 => Condition::T1XY,
+            2 => Condition::LIMIT,
+            3 => Condition::S1NEG,
+            _ => Condition::C1NEG,
+        };
+    }
+    w
+}
+
+/// A [`Recorder`] that pauses the run at every `every`-th strobe.
+struct PausingHost {
+    recorder: Recorder,
+    every: u64,
+}
+
+impl emu::Host for PausingHost {
+    fn mailbox_space(&mut self, port: &mut emu::HostPort<'_>) -> emu::Flow {
+        self.recorder.mailbox_space(port)
+    }
+    fn output(&mut self, cycle: u64, value: u32) -> emu::Flow {
+        self.recorder.output(cycle, value)
+    }
+    fn step(&mut self, event: &emu::StepEvent) -> emu::Flow {
+        self.recorder.step(event);
+        if self.recorder.strobe_count % self.every == 0 {
+            emu::Flow::Pause
+        } else {
+            emu::Flow::Continue
+        }
+    }
+}
+
+/// Runs `case` with [`iteration_word`]s untraced (the fast loop runs the acknowledges, the
+/// strobes and the ticks) and traced (every cycle through the full step) against the reference,
+/// with hosts that pause at every `every`-th strobe: the same stops (a pause right after the
+/// strobe's edge), states, outputs and strobes with their cycle stamps.
+fn check_iterations(case: &Case, every: u64) -> Result<(), TestCaseError> {
+    let len = case.words.len() as u16;
+    let mut image = RomImage::new();
+    for (a, r) in case.words.iter().enumerate() {
+        image.set(a, iteration_word(r, a as u16, len).encode());
+    }
+    let (config, _) = build(case);
+    let options = Options {
+        strict: case.strict,
+    };
+    let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let (mut fast, mut full) = (new(), new());
+    let mut r = Reference::new(config.clone(), image.clone(), options).unwrap();
+    // Tables 1 and 3 loaded, table 2 an empty socket.
+    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
+        fast.set_table(slot + 1, t.clone()).unwrap();
+        full.set_table(slot + 1, t.clone()).unwrap();
+        r.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let host = || PausingHost {
+        recorder: Recorder::new(),
+        every,
+    };
+    let (mut host_fast, mut host_full) = (host(), host());
+    host_fast.recorder.queue(case.mailbox.iter().copied());
+    host_full.recorder.queue(case.mailbox.iter().copied());
+    r.queue_mailbox(case.mailbox.iter().copied());
+    let mut trace = TextTrace::new(std::io::sink(), TraceFilter::all());
+    let mut target = 0;
+    for &slice in case.slices.iter().cycle().take(40) {
+        target = target.max(fast.cycles()) + slice * 5;
+        let stop_fast = fast.run(&mut host_fast, &mut (), RunLimits::until(target));
+        let stop_full = full.run(&mut host_full, &mut trace, RunLimits::until(target));
+        prop_assert_eq!(stop_fast, stop_full);
+        let stop_r = r.run(stop_fast.cycle);
+        if stop_fast.reason == StopReason::Paused {
+            // The reference reports a fault at the fetch of an unprogrammed next word at once,
+            // the machine when it runs on.
+            let fetch_fault = matches!(
+                stop_r.reason,
+                StopReason::Fault {
+                    fault: emu::Fault::UnprogrammedFetch { .. }
+                }
+            );
+            prop_assert!(stop_r.reason == StopReason::CycleLimit || fetch_fault);
+            prop_assert_eq!(stop_r.cycle, stop_fast.cycle);
+            prop_assert_eq!(stop_r.address, stop_fast.address);
+            let last = host_fast.recorder.steps.last().map(|s| s.cycle + 1);
+            prop_assert_eq!(last, Some(stop_fast.cycle));
+        } else {
+            prop_assert_eq!(stop_fast, stop_r);
+        }
+        prop_assert_eq!(fast.arch_state(), r.arch_state());
+        prop_assert_eq!(full.arch_state(), r.arch_state());
+        prop_assert_eq!(&host_fast.recorder.outputs, &r.outputs);
+        prop_assert_eq!(&host_fast.recorder.steps, &r.strobes);
+        prop_assert_eq!(&host_full.recorder.steps, &r.strobes);
+        if !matches!(
+            stop_fast.reason,
+            StopReason::CycleLimit | StopReason::Paused
+        ) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    /// Iteration loops with timer acknowledges, strobes and ticks inside fast stretches, and a
+    /// host that pauses at strobes: the fast loop equals the full step and the reference.
+    #[test]
+    fn acknowledges_strobes_and_ticks_equal_the_reference(
+        case in case(),
+        every in prop::sample::select(vec![1u64, 2, 5, u64::MAX]),
+    ) {
+        check_iterations(&case, every)?;
+    }
+}

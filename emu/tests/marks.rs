@@ -90,7 +90,8 @@ fn iteration_loop() -> (ImageBuilder, u16) {
             ..W
         });
     }
-    // 8: the strobe (a full step), then 9: the next iteration or the halt.
+    // 8: the strobe (in the fast loop, which ends its stretch), then 9: the next iteration or
+    // the halt.
     b.word(Decoded {
         stb: Strobe::STEP,
         ..W
