@@ -276,7 +276,6 @@ fn kept_register(joint: usize, profile: &Profile) -> Option<&'static str> {
 fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, CodegenError> {
     let (lz, ll) = profile.lost_limits();
     let mut words: Vec<(String, String)> = Vec::new();
-    let mut pending: Option<String> = None;
     for d in program.decisions(true) {
         let (Some(r), limit) = (
             kept_register(d.joint, profile),
@@ -294,9 +293,9 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
         let hi = immediate(limit - band, d.joint)?;
         let lo = immediate(limit + band, d.joint)?;
         let mut first = format!("{hi} src=DA alu=SUBR cin=ONE a={r} dst=NOP sl=LOAD");
-        if let Some(b) = pending.take() {
-            first.push(' ');
-            first.push_str(&b);
+        if !words.is_empty() {
+            // The previous check's `E < -limit` branch (each check's is on the next word).
+            first.push_str(" seq=CJP cc=LT ba=fault_lost");
         }
         words.push((first, format!("theta{j}: E - {limit} > 0 ?")));
         words.push((
@@ -305,7 +304,6 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
             ),
             format!("theta{j}: E + {limit} < 0 ?; fault when E > {limit}"),
         ));
-        pending = Some("seq=CJP cc=LT ba=fault_lost".to_string());
     }
     let mut out = String::new();
     let empty = words.is_empty();
@@ -338,7 +336,6 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
         writeln!(out, "    {w:<100} ; {c}").unwrap();
     }
     writeln!(out, ".endm").unwrap();
-    let _ = pending;
     Ok(out)
 }
 

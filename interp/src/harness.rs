@@ -490,12 +490,6 @@ pub fn static_line_iteration_bound(program: &Microprogram) -> Result<bound::Boun
     iteration_bound(program, &starts, &[])
 }
 
-/// The static worst case of one iteration of an arc segment, from the arc loop's `la_wait`.
-pub fn static_arc_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
-    let arc = program.label("la_wait").map_err(|e| e.to_string())? as u16;
-    iteration_bound(program, &[arc], &[])
-}
-
 /// The static worst case of one settle iteration (tracking only), from `siter`.
 pub fn static_settle_bound(program: &Microprogram) -> Result<bound::Bound, String> {
     let siter = program.label("siter").map_err(|e| e.to_string())? as u16;
