@@ -994,14 +994,13 @@ impl PhasedDda {
             self.clock = out.output.clock;
             self.pending = [0; 3];
             self.done = out.output.done;
+            // A line (an arc took the whole-clock branch above): its steps wait for phases 1..3.
             if self.clock {
-                match self.inner.segments()[out.segment].interpolator() {
-                    Interpolator::Line(_) => self.pending = out.output.steps,
-                    Interpolator::Arc(_) => steps = out.output.steps,
-                }
+                self.pending = out.output.steps;
             }
-        } else if let Some(&step) = self.pending.get(self.phase as usize - 1) {
-            steps[self.phase as usize - 1] = step;
+        } else {
+            let axis = self.phase as usize - 1;
+            steps[axis] = self.pending[axis];
         }
         for (p, s) in self.position.iter_mut().zip(steps) {
             *p += i32::from(s);

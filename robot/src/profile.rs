@@ -171,9 +171,9 @@ pub struct Profile {
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
     /// runs the ramp and the accumulator, iterations 1, 2, 3 each step one line axis (x, y, z)
-    /// of that clock, so no iteration does more than one axis's work. An arc's clock runs whole
-    /// in iteration 0. The DDA then runs at `iteration_rate_hz / dda_phases`, which divides the
-    /// highest feed by the same factor (see [`Profile::dda_rate_hz`] and [`crate::dda::PhasedDda`]).
+    /// of that clock, so no iteration does more than one axis's work. A line's DDA then runs at
+    /// `iteration_rate_hz / dda_phases`, which divides its highest feed by the same factor; arcs
+    /// run a whole clock an iteration either way (see [`crate::dda::PhasedDda`]).
     #[serde(default = "default_dda_phases")]
     pub dda_phases: u32,
     /// Iterations run after the reference has stopped, to let the arm settle.
@@ -406,11 +406,6 @@ impl Profile {
     /// The fastest any joint can turn: one step per iteration, rad/s.
     pub fn max_joint_rate_rad_s(&self) -> f64 {
         self.dtheta_rad() * self.iteration_rate_hz as f64
-    }
-
-    /// The rate of the DDA's ramp and feed-rate accumulator: `iteration_rate_hz / dda_phases`.
-    pub fn dda_rate_hz(&self) -> f64 {
-        f64::from(self.iteration_rate_hz) / f64::from(self.dda_phases)
     }
 
     /// Microcycles available per iteration.
