@@ -428,15 +428,10 @@ impl emu::Observer for IterationMeter {
 /// wait word (its one cycle of leaving the wait counted) until the next wait word, a segment load
 /// (`next_seg`) or a fault, over every path through the DDA, the ramp and both tracking bodies
 /// (the Am2910 register holds `track_y`, as the job load leaves it). The wait's own loop is not
-/// part of the iteration; `exclude` names words no counted path runs.
-fn iteration_bound(
-    program: &Microprogram,
-    starts: &[u16],
-    exclude: &[&str],
-) -> Result<bound::Bound, String> {
+/// part of the iteration.
+fn iteration_bound(program: &Microprogram, starts: &[u16]) -> Result<bound::Bound, String> {
     let s = &program.symbols;
-    let waits = wait_words(program);
-    let mut ends = waits.clone();
+    let mut ends = wait_words(program);
     for end in ["next_seg", "fault_limit", "fault_lost"] {
         ends.push(program.label(end).map_err(|e| e.to_string())? as u16);
     }
@@ -448,9 +443,6 @@ fn iteration_bound(
         q.loop_bounds = bound::LoopBound::from_labels(s);
         q.counter = Some(track_y);
         q.exclude.push(bound::Exclusion::Edge { from, to: from });
-        for place in exclude {
-            q = q.exclude_word(s, place).map_err(|e| e.to_string())?;
-        }
         let b = bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())?;
         if worst
             .as_ref()
@@ -476,7 +468,7 @@ fn segment_waits(program: &Microprogram) -> Result<Vec<u16>, String> {
 /// counted) until the next wait word, a segment load (`next_seg`) or a fault, through the DDA,
 /// the ramp and both tracking bodies (the Am2910 register holding `track_y`).
 pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
-    iteration_bound(program, &segment_waits(program)?, &[])
+    iteration_bound(program, &segment_waits(program)?)
 }
 
 /// The static worst case of one iteration of a line segment: as [`static_iteration_bound`] from
@@ -487,11 +479,11 @@ pub fn static_line_iteration_bound(program: &Microprogram) -> Result<bound::Boun
         .into_iter()
         .filter(|&a| a != arc)
         .collect();
-    iteration_bound(program, &starts, &[])
+    iteration_bound(program, &starts)
 }
 
 /// The static worst case of one settle iteration (tracking only), from `siter`.
 pub fn static_settle_bound(program: &Microprogram) -> Result<bound::Bound, String> {
     let siter = program.label("siter").map_err(|e| e.to_string())? as u16;
-    iteration_bound(program, &[siter], &[])
+    iteration_bound(program, &[siter])
 }
