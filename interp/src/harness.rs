@@ -145,8 +145,9 @@ pub fn job_words(
     let seg_line = program.label("seg_line")?;
     let seg_arc = program.label("seg_arc")?;
     let mut at = start;
-    for (index, segment) in dda.segments().iter().enumerate() {
+    for segment in dda.segments() {
         let f = segment.feed_registers();
+        let mut entry = None;
         // Per world axis: the step sign the segment starts with (folded into W and FS).
         let sign: [i8; 3] = match segment.interpolator() {
             Dda::Line(line) => {
@@ -164,11 +165,8 @@ pub fn job_words(
                 w.push(f.frn_max);
                 w.push(f.dfrn);
                 w.push(f.clocks_left);
-                w.extend(arc_words(arc).map_err(|message| HarnessError::Dda {
-                    job: job.name.clone(),
-                    segment: index,
-                    message,
-                })?);
+                w.extend(arc_words(arc));
+                entry = Some(program.label(&arc_entry(arc))?);
                 let mut sign = [0i8; 3];
                 sign[arc.axes[0]] = arc.su;
                 sign[arc.axes[1]] = arc.sv;
@@ -178,6 +176,7 @@ pub fn job_words(
         // W = s * X: the reference coordinate times the axis's step sign (DDA units).
         w.extend((0..3).map(|k| (i32::from(sign[k]) * at[k]) as u32));
         w.extend((0..3).map(|k| (i32::from(sign[k]) * load.fine_step[k]) as u32));
+        w.extend(entry);
         at = segment.end();
     }
     w.push(program.label("job_end")?);
@@ -185,50 +184,29 @@ pub fn job_words(
     Ok(w)
 }
 
-/// The `seg_arc` words after the feed words, up to (not including) W and FS: PLANE, REMU, REMV,
-/// IU, IV, DU, DV, EU, EV, CROSS, FIN, PAR (`microcode/README.md`). The step directions are
-/// folded into the signs of DU/DV (what a step adds to the partner's integrand), EU/EV and W, FS.
-fn arc_words(arc: &ArcRegisters) -> Result<[u32; 12], String> {
-    let k = arc.shift + 16;
-    let integrand = |c: i32| -> Result<u32, String> {
-        let m = c.unsigned_abs() << arc.shift;
-        if m > 0xFFFF {
-            return Err(format!(
-                "arc coordinate {c} too large for the 16-bit integrand (shift {})",
-                arc.shift
-            ));
-        }
-        Ok(m << 16)
+/// The `seg_arc` words after the feed words, up to (not including) W and FS: KU, KV, DM,
+/// ACC2, P (`microcode/README.md`). The step directions are folded into the signs of K, W, FS.
+fn arc_words(arc: &ArcRegisters) -> [u32; 5] {
+    [
+        arc.ku as u32,
+        arc.kv as u32,
+        arc.modulus - arc.minor_magnitude(),
+        arc.acc,
+        arc.modulus,
+    ]
+}
+
+/// The label of the arc loop's chain an arc starts in (`arc_loops` in `microcode/interp.uasm`):
+/// its plane, major axis and octant kind; `.go` is the first iteration's DDA work.
+fn arc_entry(arc: &ArcRegisters) -> String {
+    let plane = match arc.axes[0] {
+        0 => "xy",
+        1 => "yz",
+        _ => "zx",
     };
-    let one = 1u32 << k;
-    // +ONE while a step grows |c| (or c = 0), -ONE while it shrinks it.
-    let grow = |c: i32, s: i8| {
-        if c == 0 || s == 0 || c.signum() as i8 == s {
-            one
-        } else {
-            one.wrapping_neg()
-        }
-    };
-    let plane: i32 = match arc.axes[0] {
-        0 => -1, // XY
-        1 => 0,  // YZ
-        _ => 1,  // ZX
-    };
-    let left = |s: i8, c: i32, end: i32| (i64::from(s) * (i64::from(end) - i64::from(c))) as u32;
-    Ok([
-        plane as u32,
-        u32::from(arc.rem_u) << 16,
-        u32::from(arc.rem_v) << 16,
-        integrand(arc.v)?,
-        integrand(arc.u)?,
-        grow(arc.u, arc.su),
-        grow(arc.v, arc.sv),
-        left(arc.su, arc.u, arc.u_end),
-        left(arc.sv, arc.v, arc.v_end),
-        arc.crossings_left,
-        u32::from(arc.final_quadrant),
-        if arc.odd { u32::MAX } else { 1 },
-    ])
+    let major = if arc.u_major { 'u' } else { 'v' };
+    let kind = if arc.toward { 't' } else { 'a' };
+    format!("a_{plane}_{major}{kind}.go")
 }
 
 /// What a job did on the machine.
@@ -471,13 +449,34 @@ pub fn static_iteration_bound(program: &Microprogram) -> Result<bound::Bound, St
     iteration_bound(program, &segment_waits(program)?)
 }
 
+/// Whether the wait word at `address` is in one of the arc loop's chains: the nearest global
+/// label at or before it is a chain's `a_<plane>_<major><kind>` (`arc_loops`).
+fn in_arc_chain(program: &Microprogram, address: u16) -> bool {
+    program
+        .symbols
+        .labels()
+        .into_iter()
+        .rev()
+        .find(|(a, name)| *a <= usize::from(address) && !name.contains('.'))
+        .is_some_and(|(_, name)| name.starts_with("a_"))
+}
+
 /// The static worst case of one iteration of a line segment: as [`static_iteration_bound`] from
-/// the line loop's wait words only (not the arc loop's `la_wait`).
+/// the line loop's wait words only (not the arc loop's chains).
 pub fn static_line_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
-    let arc = program.label("la_wait").map_err(|e| e.to_string())? as u16;
     let starts: Vec<u16> = segment_waits(program)?
         .into_iter()
-        .filter(|&a| a != arc)
+        .filter(|&a| !in_arc_chain(program, a))
+        .collect();
+    iteration_bound(program, &starts)
+}
+
+/// The static worst case of one iteration of an arc segment: as [`static_iteration_bound`] from
+/// the arc loop's wait words only.
+pub fn static_arc_iteration_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let starts: Vec<u16> = segment_waits(program)?
+        .into_iter()
+        .filter(|&a| in_arc_chain(program, a))
         .collect();
     iteration_bound(program, &starts)
 }

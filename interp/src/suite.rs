@@ -2,7 +2,8 @@
 
 use crate::harness::{
     HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words,
-    static_iteration_bound, static_line_iteration_bound, static_settle_bound,
+    static_arc_iteration_bound, static_iteration_bound, static_line_iteration_bound,
+    static_settle_bound,
 };
 use robot::job::Job;
 use robot::measure::{LostCriteria, measure};
@@ -115,6 +116,8 @@ pub struct ProfileReport {
     pub static_iteration_cycles: u64,
     /// Static worst case of one iteration of a line segment, cycles.
     pub static_line_iteration_cycles: u64,
+    /// Static worst case of one arc iteration (the arc chains' wait words), cycles.
+    pub static_arc_iteration_cycles: u64,
     /// Static worst case of one settle iteration (tracking only), cycles.
     pub static_settle_cycles: u64,
     /// The budget of one output-unit increment at 500 mm/s, cycles (iterations x period).
@@ -141,6 +144,7 @@ pub fn run_suite(
     let static_iteration_cycles = bound(static_iteration_bound(&program))?;
     let static_settle_cycles = bound(static_settle_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
+    let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
     let mut results = Vec::new();
     let mut skipped = Vec::new();
     for job in jobs {
@@ -161,6 +165,7 @@ pub fn run_suite(
         period_cycles: p.cycles_per_iteration(),
         static_iteration_cycles,
         static_line_iteration_cycles,
+        static_arc_iteration_cycles,
         static_settle_cycles,
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
@@ -196,7 +201,7 @@ pub fn summary(r: &ProfileReport) -> String {
     let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
     let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
     format!(
-        "profile {}: iteration {} cycles measured, {} static bound (lines {}, settle {}), {} available; \
+        "profile {}: iteration {} cycles measured, {} static bound (lines {}, arcs {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
@@ -204,6 +209,7 @@ pub fn summary(r: &ProfileReport) -> String {
         worst,
         r.static_iteration_cycles,
         r.static_line_iteration_cycles,
+        r.static_arc_iteration_cycles,
         r.static_settle_cycles,
         r.period_cycles,
         r.iterations_per_increment,

@@ -26,7 +26,7 @@
 //! | `dfrn`        | u32   | ramp step per iteration: `accel / (rate^2 * mm per clock) * 2^32` (>= 1) |
 //! | `frn_floor`   | u32   | lowest `frn` while decelerating: the `frn` of the first DDA clock of the segment |
 //! | `ramp_clocks` | u32   | DDA clocks run while accelerating |
-//! | `clocks_left` | u32   | DDA clocks to the end (exact for a line, a rounded estimate for an arc) |
+//! | `clocks_left` | u32   | DDA clocks to the end (exact, for a line and for an arc) |
 //!
 //! Each iteration, in this order:
 //! 1. if not decelerating and `clocks_left <= ramp_clocks` (a 32-bit compare): decelerate from
@@ -40,10 +40,9 @@
 //!
 //! Since `frn < 2^32` there is at most one DDA clock per iteration, and each clock steps each axis
 //! at most once, so the reference moves at most one unit per axis per iteration. A DDA clock
-//! advances the path by at least one unit on a line and between half a unit and one unit on an
-//! arc (see below), so the highest feed is at least `unit * rate` on a line and between
-//! `unit * rate / 2` and `unit * rate` on an arc; a higher feed is refused
-//! ([`DdaError::FeedTooHigh`] names the highest for the segment).
+//! advances the path by at least one unit on a line and by `R / (ceil(R) + 1)`, at least 0.8
+//! units, on an arc of radius R (see below), so the highest feed is at least `0.8 unit * rate`;
+//! a higher feed is refused ([`DdaError::FeedTooHigh`] names the highest for the segment).
 //!
 //! ## Line (per DDA clock)
 //!
@@ -61,35 +60,41 @@
 //!
 //! In-plane coordinates relative to the center, `(u, v)` (i32): (x, y) for XY, (y, z) for YZ,
 //! (z, x) for ZX; counter-clockwise is from u towards v, seen from the plane's positive normal,
-//! so `du = -v dphi`, `dv = +u dphi` (clockwise: `du = +v`, `dv = -u`). The u integrator
-//! integrates `|v|`, the v integrator `|u|` (cross-coupled: each step changes the other
-//! integrator's integrand at once). With `n` the bit length of `R + 2` (R = start radius,
-//! rounded; `n <= 16`) the integrands are `|v| << (16 - n)` (u16), so each clock turns the
-//! ideal point by `2^-n` rad. The remainders `rem_u`, `rem_v` (u16) start half loaded less one
-//! (`0x7FFF`). The step directions `su`, `sv` (-1, 0, +1) are registers. Each clock:
-//! 1. the two axes are updated one after the other, u first on odd clocks and v first on even
-//!    clocks. An axis with direction 0 (arrived) is skipped. Otherwise `rem += integrand`
-//!    (16-bit add, using the partner's coordinate as it is *now*, i.e. already stepped if the
-//!    partner went first: the sequential update); a carry is one step in the axis's direction.
-//!    Alternating the order cancels the first-order bias of a fixed order (an ellipse of
-//!    eccentricity `2^-n`), which keeps the lattice within one unit of the circle.
-//! 2. quadrant handling, after a step: when the stepped coordinate leaves zero with a new sign,
-//!    the circle has crossed an axis and the *other* axis reverses: its direction register is
-//!    negated and its remainder reflected, `rem = 2^16 - rem` (a two's-complement negate; 0,
-//!    possible only with `n = 16`, becomes 0xFFFF), so its integrated position carries on across
-//!    the turning point. `crossings_left` (u32), the number
-//!    of axis crossings before the end point's quadrant (0..4, from the quadrants of start and
-//!    end, 4 for a full circle), counts down.
-//! 3. in the end point's quadrant (`crossings_left == 0`), each axis is directed towards its end
-//!    coordinate and stops (direction 0) when it gets there; when one axis has arrived, the other
-//!    steps on every clock (its integrand may be zero, e.g. at an end on an axis; likewise an
-//!    axis whose integrand is zero). The arc is done when both have arrived: it ends exactly at
-//!    the end point, whatever the end (an end off the circle, which the job checks refuse, still
-//!    ends there).
+//! so the motion is along `(-v, u)` (clockwise: `(v, -u)`). The interpolator is the midpoint
+//! circle rule (Bresenham's, as a DDA clocked like the line's): it keeps the lattice point on
+//! the circle `u^2 + v^2 = R^2`, `R^2` the start's, by the error `F = u^2 + v^2 - R^2` (i32, 0 at
+//! the start). Each axis has a direction `s` (+1 or -1, the sign of its motion) and the
+//! register `K = s * coordinate`, so that a step adds `2K + 1` to F and then 1 to K, for either
+//! sign (the line's sign-free `2W + 1`). The *major* axis is the one moving faster: the one with
+//! the smaller |coordinate| (on a tie, the one moving towards 0).
 //!
-//! A full circle is an arc whose end equals its start. The ramp's `clocks_left` for an arc is
-//! the swept angle times `2^n`, rounded: close to the clocks actually run (it only decides when
-//! to start decelerating).
+//! Each DDA clock first runs the pacing integrator: a move of the point (below) takes it
+//! `R / |minor|` units along the circle, so it must come on a fraction `|minor| / P` of the
+//! clocks, `P = ceil(R) + 1` the modulus (above every |minor|, so at most one move a clock). As
+//! the line's axes: with `d = P - |minor|`, if `acc >= d` then `acc -= d` and the point moves,
+//! else `acc += |minor|` (`acc` starts at `floor(P / 2)`). Every DDA clock is then `R / P`
+//! units of path, at least 0.8 units, and the speed along the arc is the feed, not the feed
+//! scaled by the direction. A move of the point:
+//! 1. the major axis steps: `F += 2 K_maj + 1`, `K_maj += 1`;
+//! 2. the minor axis steps when that makes |F| smaller: for a step that adds `G = 2 K_min + 1`
+//!    (odd, never 0) that is when `G` and `2F + G` have opposite signs, i.e. when
+//!    `F + K_min >= 0` and `K_min >= 0` differ (the registers' own sign tests). A step is
+//!    `F += 2 K_min + 1`, `K_min += 1`;
+//! 3. the octant: the major and minor K have opposite signs, so an octant is either *toward*
+//!    (the major axis moving towards 0, `K_maj < 0`) or *away* (`K_maj >= 0`). In a toward octant,
+//!    when `K_maj` reaches 0 (the major coordinate is 0, the minor at its extreme) the minor axis
+//!    reverses (`s_min`, `K_min` negated) and the octant is away; in an away octant, when
+//!    `K_maj + K_min > 0` (|major| > |minor|, past the diagonal) the axes swap roles and the
+//!    octant is toward.
+//!
+//! The major axis steps on every move, so a move advances the point by one to `sqrt 2` units
+//! and the lattice stays within about half a unit of the circle (|F| at most about R). The arc
+//! runs exactly `clocks_left` DDA clocks, which the host counts at set-up by running the rule:
+//! the clock of the move to the point, of those within an eighth of a turn of the end (the swept
+//! angle in `(0, 2 pi]`, a full circle when the end equals the start), nearest the end (the
+//! first on a tie). The arc ends there, within a unit of its end when the end is on the circle;
+//! the next segment starts there ([`Dda::end`]). A radius below [`ARC_MIN_RADIUS`] units is
+//! refused.
 
 use crate::job::{Direction, Job, Plane, Segment, SegmentSpec};
 use nalgebra::Vector3;
@@ -98,21 +103,12 @@ use std::f64::consts::PI;
 /// `2^32`: the feed-rate accumulator's capacity (one DDA clock per iteration at this `frn`).
 pub const FA_CAPACITY: f64 = 4_294_967_296.0;
 
-/// Width of the DDA integrand and remainder registers, bits.
-pub const REMAINDER_BITS: u32 = 16;
+/// The least arc radius, units: below it an octant holds too few lattice points for the rule's
+/// sign invariants (the minor K never 0), and a DDA clock is at least 0.8 units from it.
+pub const ARC_MIN_RADIUS: u32 = 4;
 
-/// Half load of a remainder register.
-const REMAINDER_HALF: u16 = 0x8000;
-
-/// Start of an arc remainder: half load less one, so that (with integrands that are multiples of
-/// 2, i.e. `n < 16`) a remainder never wraps to exactly 0 and a reflection is never a tie.
-const ARC_REMAINDER_START: u16 = REMAINDER_HALF - 1;
-
-/// Reflects a remainder when its axis reverses: `2^16 - rem`, so the integrated position carries
-/// on; 0 (possible only with `n = 16`) becomes 0xFFFF.
-fn reflect(rem: u16) -> u16 {
-    if rem == 0 { 0xFFFF } else { rem.wrapping_neg() }
-}
+/// The largest |coordinate| of an arc relative to its center, units (keeps F and K in range).
+pub const ARC_MAX_RADIUS: u32 = 65_000;
 
 /// What one iteration did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -170,7 +166,7 @@ pub struct LineRegisters {
     pub sign: [i8; 3],
 }
 
-/// The arc interpolator's registers.
+/// The arc interpolator's registers (the midpoint rule of the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ArcRegisters {
     /// World axis index of u, v and the normal.
@@ -179,26 +175,24 @@ pub struct ArcRegisters {
     pub u: i32,
     /// v, relative to the center.
     pub v: i32,
-    /// End u, relative to the center.
-    pub u_end: i32,
-    /// End v, relative to the center.
-    pub v_end: i32,
-    /// Normalization shift `16 - n`.
-    pub shift: u32,
-    /// Remainder of the u integrator (integrand |v|).
-    pub rem_u: u16,
-    /// Remainder of the v integrator (integrand |u|).
-    pub rem_v: u16,
-    /// Step direction of u (-1 or +1; 0 once u is at its end in the final quadrant).
+    /// Direction of u's motion, -1 or +1.
     pub su: i8,
-    /// Step direction of v.
+    /// Direction of v's motion, -1 or +1.
     pub sv: i8,
-    /// Axis crossings left before the final quadrant.
-    pub crossings_left: u32,
-    /// In the final quadrant: each axis stops at its end coordinate.
-    pub final_quadrant: bool,
-    /// Clock parity: odd clocks update u first, even clocks v first.
-    pub odd: bool,
+    /// `su * u`.
+    pub ku: i32,
+    /// `sv * v`.
+    pub kv: i32,
+    /// The error `u^2 + v^2 - R^2`.
+    pub f: i32,
+    /// u is the major axis (else v).
+    pub u_major: bool,
+    /// A toward octant (the major axis moving towards 0), else away.
+    pub toward: bool,
+    /// The pacing integrator's modulus `ceil(R) + 1` (above every |minor coordinate|).
+    pub modulus: u32,
+    /// The pacing integrator's remainder, `0..modulus`.
+    pub acc: u32,
     /// Counter-clockwise.
     pub ccw: bool,
 }
@@ -239,6 +233,12 @@ pub enum DdaError {
     TooLong {
         /// The offending count, units.
         units: i64,
+    },
+    /// An arc's radius below [`ARC_MIN_RADIUS`] units.
+    #[error("arc radius {radius_units:.2} units is below the least of {ARC_MIN_RADIUS} units")]
+    ArcTooSmall {
+        /// The start's distance from the center, units.
+        radius_units: f64,
     },
     /// A point lies outside the i32 range of units.
     #[error("point outside the range of positions in units")]
@@ -285,72 +285,9 @@ pub fn to_mm(p: [i32; 3], unit_mm: f64) -> Vector3<f64> {
     )
 }
 
-/// Bit length of `x` (`x >= 1`): the `n` with `2^(n-1) <= x < 2^n`.
-fn bit_length(x: u32) -> u32 {
-    32 - x.leading_zeros()
-}
-
 /// World axis indices (u, v, normal) of a plane.
 pub fn plane_axes(plane: Plane) -> [usize; 3] {
     plane.axes()
-}
-
-/// The quadrant (0..4 for Q1..Q4) a counter-clockwise motion leaves `(u, v)` through.
-fn ccw_departure(u: i32, v: i32) -> usize {
-    match (u, v) {
-        _ if u > 0 && v >= 0 => 0,
-        _ if u <= 0 && v > 0 => 1,
-        _ if u < 0 && v <= 0 => 2,
-        _ => 3,
-    }
-}
-
-/// The quadrant a counter-clockwise motion arrives at `(u, v)` through.
-fn ccw_arrival(u: i32, v: i32) -> usize {
-    match (u, v) {
-        _ if u >= 0 && v > 0 => 0,
-        _ if u < 0 && v >= 0 => 1,
-        _ if u <= 0 && v < 0 => 2,
-        _ => 3,
-    }
-}
-
-/// Signs of (u, v) inside quadrant `q` (0..4 for Q1..Q4).
-fn quadrant_signs(q: usize) -> (i8, i8) {
-    match q {
-        0 => (1, 1),
-        1 => (-1, 1),
-        2 => (-1, -1),
-        _ => (1, -1),
-    }
-}
-
-/// The quadrant a motion in `direction` arrives at `(u, v)` through.
-fn arrival(u: i32, v: i32, ccw: bool) -> usize {
-    // Moving clockwise, a point is arrived at through the quadrant a counter-clockwise motion
-    // would leave it through.
-    if ccw {
-        ccw_arrival(u, v)
-    } else {
-        ccw_departure(u, v)
-    }
-}
-
-/// Axis crossings of an arc from `s` to `e` (relative coordinates) before its final quadrant:
-/// 0 to 4 (4 for a full circle, or an arc that comes back into its start quadrant).
-fn arc_crossings(s: (i32, i32), e: (i32, i32), ccw: bool) -> u32 {
-    let (qs, qe) = (arrival(s.0, s.1, ccw), arrival(e.0, e.1, ccw));
-    let cross = i64::from(s.0) * i64::from(e.1) - i64::from(s.1) * i64::from(e.0);
-    let (crossings, ahead) = if ccw {
-        ((qe + 4 - qs) % 4, cross > 0)
-    } else {
-        ((qs + 4 - qe) % 4, cross < 0)
-    };
-    if crossings == 0 && !ahead {
-        4
-    } else {
-        crossings as u32
-    }
 }
 
 /// Angle swept from `s` to `e` in `direction`, in (0, 2 pi]; `2 pi` when they are equal.
@@ -454,7 +391,8 @@ impl Dda {
                 let rel = |p: &[i32; 3]| -> Result<(i32, i32), DdaError> {
                     let u = i64::from(p[iu]) - i64::from(center[iu]);
                     let v = i64::from(p[iv]) - i64::from(center[iv]);
-                    if u.abs() > 65_000 || v.abs() > 65_000 {
+                    let max = i64::from(ARC_MAX_RADIUS);
+                    if u.abs() > max || v.abs() > max {
                         return Err(DdaError::TooLong {
                             units: u.abs().max(v.abs()),
                         });
@@ -464,50 +402,22 @@ impl Dda {
                 let s = rel(&start)?;
                 let e = rel(&end)?;
                 let radius = f64::from(s.0).hypot(f64::from(s.1));
-                let r_int = radius.round() as i32;
-                if r_int == 0 {
-                    return Err(DdaError::ZeroLength);
-                }
-                let n = bit_length(r_int as u32 + 2);
-                if n > REMAINDER_BITS {
-                    return Err(DdaError::TooLong {
-                        units: i64::from(r_int),
+                if radius < f64::from(ARC_MIN_RADIUS) {
+                    return Err(DdaError::ArcTooSmall {
+                        radius_units: radius,
                     });
                 }
-                let shift = REMAINDER_BITS - n;
                 let ccw = *direction == Direction::Ccw;
-                let swept = sweep(s, e, *direction);
-                let clocks_f = swept * f64::from(1u32 << n);
-                let (sign_u, sign_v) = quadrant_signs(arrival(s.0, s.1, ccw));
-                let (su, sv) = if ccw {
-                    (-sign_v, sign_u)
-                } else {
-                    (sign_v, -sign_u)
-                };
-                let mut arc = ArcRegisters {
-                    axes,
-                    u: s.0,
-                    v: s.1,
-                    u_end: e.0,
-                    v_end: e.1,
-                    shift,
-                    rem_u: ARC_REMAINDER_START,
-                    rem_v: ARC_REMAINDER_START,
-                    su,
-                    sv,
-                    crossings_left: arc_crossings(s, e, ccw),
-                    final_quadrant: false,
-                    odd: false,
-                    ccw,
-                };
-                if arc.crossings_left == 0 {
-                    arc.enter_final_quadrant();
-                }
+                let arc = ArcRegisters::new(axes, s, ccw);
+                let (clocks, lattice_end, swept) = arc_clocks(arc, e, sweep(s, e, *direction));
+                let mut end = start;
+                end[iu] = center[iu] + lattice_end.0;
+                end[iv] = center[iv] + lattice_end.1;
                 (
                     Interpolator::Arc(arc),
                     end,
-                    radius / f64::from(1u32 << n),
-                    clocks_f.round().max(1.0) as u32,
+                    radius * swept / f64::from(clocks),
+                    clocks,
                 )
             }
         };
@@ -595,7 +505,7 @@ impl Dda {
             f.ramp_clocks += 1;
         }
         self.clocks += 1;
-        let (steps, finished) = match &mut self.interpolator {
+        let steps = match &mut self.interpolator {
             Interpolator::Line(line) => {
                 let mut steps = [0i8; 3];
                 for (k, step) in steps.iter_mut().enumerate() {
@@ -607,10 +517,11 @@ impl Dda {
                         line.rem[k] += line.ivp[k];
                     }
                 }
-                (steps, f.clocks_left == 0)
+                steps
             }
             Interpolator::Arc(arc) => arc.clock(),
         };
+        let finished = f.clocks_left == 0;
         for (k, &step) in steps.iter().enumerate() {
             self.position[k] += i32::from(step);
             self.steps_taken[k] += u64::from(step != 0);
@@ -631,7 +542,8 @@ impl Dda {
         self.position
     }
 
-    /// End point, units (the segment's end rounded to the unit grid).
+    /// End point, units: a line's end rounded to the unit grid; an arc's lattice point nearest
+    /// its end (see the module docs), where the next segment starts.
     pub fn end(&self) -> [i32; 3] {
         self.end
     }
@@ -666,7 +578,7 @@ impl Dda {
         &self.interpolator
     }
 
-    /// Nominal path advance per DDA clock, mm (line: length / 2^n; arc: radius / 2^n).
+    /// Mean path advance per DDA clock, mm (line: length / M; arc: the swept arc / its clocks).
     pub fn mm_per_clock(&self) -> f64 {
         self.mm_per_clock
     }
@@ -683,108 +595,175 @@ impl Dda {
 }
 
 impl ArcRegisters {
-    /// From now on each axis moves towards its end coordinate and stops there. A reversed
-    /// direction reflects its remainder (two's complement), so the integrated position carries on.
-    fn enter_final_quadrant(&mut self) {
-        self.final_quadrant = true;
-        let su = (i64::from(self.u_end) - i64::from(self.u)).signum() as i8;
-        if su != 0 && su != self.su {
-            self.rem_u = reflect(self.rem_u);
-        }
-        self.su = su;
-        let sv = (i64::from(self.v_end) - i64::from(self.v)).signum() as i8;
-        if sv != 0 && sv != self.sv {
-            self.rem_v = reflect(self.rem_v);
-        }
-        self.sv = sv;
-    }
-
-    /// After a step of one axis (`moved_u`): in the final quadrant, stop it at its end; before,
-    /// when it has crossed zero, reverse the other axis's direction (and reflect its remainder).
-    fn after_step(&mut self, moved_u: bool) {
-        let (coordinate, end) = if moved_u {
-            (self.u, self.u_end)
+    /// The registers at `s` (relative to the center, |s| >= [`ARC_MIN_RADIUS`]), F = 0.
+    fn new(axes: [usize; 3], s: (i32, i32), ccw: bool) -> ArcRegisters {
+        let (u, v) = s;
+        let sign = |x: i32| if x < 0 { -1 } else { 1 };
+        // The motion is along (-v, u) counter-clockwise, (v, -u) clockwise; on an axis, the
+        // coordinate at its extreme moves towards 0 next.
+        let (su, sv) = if ccw {
+            (
+                if v != 0 { -sign(v) } else { -sign(u) },
+                if u != 0 { sign(u) } else { -sign(v) },
+            )
         } else {
-            (self.v, self.v_end)
+            (
+                if v != 0 { sign(v) } else { -sign(u) },
+                if u != 0 { -sign(u) } else { -sign(v) },
+            )
         };
-        if self.final_quadrant {
-            if coordinate == end {
-                if moved_u {
-                    self.su = 0;
-                } else {
-                    self.sv = 0;
-                }
-            }
-            return;
-        }
-        if coordinate == 0 {
-            return;
-        }
-        // Counter-clockwise: du = -v, dv = +u; clockwise: du = +v, dv = -u.
-        let sign = coordinate.signum() as i8;
-        let want = match (moved_u, self.ccw) {
-            (true, true) | (false, false) => sign,
-            (true, false) | (false, true) => -sign,
-        };
-        let (other_dir, other_rem) = if moved_u {
-            (&mut self.sv, &mut self.rem_v)
-        } else {
-            (&mut self.su, &mut self.rem_u)
-        };
-        if want != *other_dir {
-            *other_dir = want;
-            *other_rem = reflect(*other_rem);
-            self.crossings_left -= 1;
-            if self.crossings_left == 0 {
-                self.enter_final_quadrant();
-            }
+        let (ku, kv) = (i32::from(su) * u, i32::from(sv) * v);
+        let u_major = u.abs() < v.abs() || (u.abs() == v.abs() && ku < 0);
+        let k_major = if u_major { ku } else { kv };
+        let modulus = f64::from(u).hypot(f64::from(v)).ceil() as u32 + 1;
+        ArcRegisters {
+            axes,
+            u,
+            v,
+            su,
+            sv,
+            ku,
+            kv,
+            f: 0,
+            u_major,
+            toward: k_major < 0,
+            modulus,
+            acc: modulus / 2,
+            ccw,
         }
     }
 
-    /// One DDA clock; returns the world-axis steps and whether the arc is done.
-    fn clock(&mut self) -> ([i8; 3], bool) {
+    /// |minor coordinate|: the pacing integrator's integrand.
+    pub fn minor_magnitude(&self) -> u32 {
+        if self.u_major {
+            self.kv.unsigned_abs()
+        } else {
+            self.ku.unsigned_abs()
+        }
+    }
+
+    /// World axis of the major axis: the one that steps first (and on every clock).
+    pub fn major_axis(&self) -> usize {
+        if self.u_major {
+            self.axes[0]
+        } else {
+            self.axes[1]
+        }
+    }
+
+    /// World axis of the minor axis.
+    pub fn minor_axis(&self) -> usize {
+        if self.u_major {
+            self.axes[1]
+        } else {
+            self.axes[0]
+        }
+    }
+
+    /// One step of u (`true`) or v in its direction.
+    fn step(&mut self, is_u: bool) {
+        let (c, s, k) = if is_u {
+            (&mut self.u, self.su, &mut self.ku)
+        } else {
+            (&mut self.v, self.sv, &mut self.kv)
+        };
+        *c += i32::from(s);
+        self.f = self.f.wrapping_add(k.wrapping_mul(2).wrapping_add(1));
+        *k += 1;
+    }
+
+    /// One DDA clock; returns the world-axis steps. The pacing integrator runs first: a point
+    /// clock moves the point `R / |minor|` units along the circle, so it runs on a fraction
+    /// `|minor| / modulus` of the DDA clocks (`acc >= modulus - |minor|`: `acc` less that; else
+    /// `acc += |minor|`), and every DDA clock is `R / modulus` units of path.
+    fn clock(&mut self) -> [i8; 3] {
+        let minor = self.minor_magnitude();
+        let d = self.modulus - minor;
+        if self.acc < d {
+            self.acc += minor;
+            return [0; 3];
+        }
+        self.acc -= d;
         let mut steps = [0i8; 3];
-        self.odd = !self.odd;
-        let order = if self.odd {
-            [true, false]
+        let major = self.u_major;
+        self.step(major);
+        steps[self.major_axis()] = if major { self.su } else { self.sv };
+        let k_min = if major { self.kv } else { self.ku };
+        if (self.f.wrapping_add(k_min) >= 0) != (k_min >= 0) {
+            self.step(!major);
+            steps[self.minor_axis()] = if major { self.sv } else { self.su };
+        }
+        let (k_maj, k_min) = if major {
+            (self.ku, self.kv)
         } else {
-            [false, true]
+            (self.kv, self.ku)
         };
-        for is_u in order {
-            let (dir, other_dir, other_coordinate) = if is_u {
-                (self.su, self.sv, self.v)
-            } else {
-                (self.sv, self.su, self.u)
-            };
-            if dir == 0 {
-                continue;
-            }
-            // In the final quadrant an axis whose partner has arrived (or whose integrand is zero,
-            // which only a degenerate arc reaches) steps on every clock.
-            let step = (self.final_quadrant && (other_dir == 0 || other_coordinate == 0)) || {
-                let integrand = (other_coordinate.unsigned_abs() << self.shift).min(0xFFFF) as u16;
-                let rem = if is_u {
-                    &mut self.rem_u
+        if self.toward {
+            if k_maj == 0 {
+                // The major coordinate is 0: the minor one is at its extreme and reverses.
+                if major {
+                    self.sv = -self.sv;
+                    self.kv = -self.kv;
                 } else {
-                    &mut self.rem_v
-                };
-                let (sum, carry) = rem.overflowing_add(integrand);
-                *rem = sum;
-                carry
-            };
-            if step {
-                if is_u {
-                    self.u += i32::from(dir);
-                    steps[self.axes[0]] = dir;
-                } else {
-                    self.v += i32::from(dir);
-                    steps[self.axes[1]] = dir;
+                    self.su = -self.su;
+                    self.ku = -self.ku;
                 }
-                self.after_step(is_u);
+                self.toward = false;
+            }
+        } else if k_maj + k_min > 0 {
+            // Past the diagonal: the minor axis is now the faster one.
+            self.u_major = !major;
+            self.toward = true;
+        }
+        steps
+    }
+
+    /// The relative position (u, v).
+    fn point(&self) -> (i32, i32) {
+        (self.u, self.v)
+    }
+}
+
+/// The clocks of an arc (at most one turn and an eighth): the lattice point within an eighth of
+/// a turn of `swept` (radians in the arc's direction) nearest `e`, the first on a tie; with that
+/// point (relative) and the angle swept to it.
+fn arc_clocks(mut arc: ArcRegisters, e: (i32, i32), swept: f64) -> (u32, (i32, i32), f64) {
+    let angle = |p: (i32, i32)| f64::from(p.1).atan2(f64::from(p.0));
+    let distance2 = |p: (i32, i32)| {
+        let (du, dv) = (
+            i64::from(p.0) - i64::from(e.0),
+            i64::from(p.1) - i64::from(e.1),
+        );
+        du * du + dv * dv
+    };
+    let sense = if arc.ccw { 1.0 } else { -1.0 };
+    let window = PI / 4.0;
+    let mut previous = angle(arc.point());
+    let mut turned = 0.0;
+    let mut best: Option<(i64, u32, (i32, i32), f64)> = None;
+    let mut clocks = 0u32;
+    while turned <= swept + window {
+        arc.clock();
+        clocks += 1;
+        let p = arc.point();
+        let a = angle(p);
+        let mut d = (a - previous) * sense;
+        if d < -PI {
+            d += 2.0 * PI;
+        } else if d > PI {
+            d -= 2.0 * PI;
+        }
+        turned += d;
+        previous = a;
+        if turned >= swept - window {
+            let d2 = distance2(p);
+            if best.is_none_or(|b| d2 < b.0) {
+                best = Some((d2, clocks, p, turned));
             }
         }
-        (steps, self.final_quadrant && self.su == 0 && self.sv == 0)
     }
+    let (_, clocks, point, turned) = best.expect("the window holds a lattice point");
+    (clocks, point, turned)
 }
 
 /// A segment of a job whose DDA cannot be set up.
@@ -828,8 +807,8 @@ impl JobDda {
         JobDda::with_phases(job, unit_mm, iteration_rate_hz, 1)
     }
 
-    /// As [`JobDda::new`], for a [`PhasedDda`] of `phases` iterations per period: a line
-    /// segment's DDA runs at `iteration_rate_hz / phases`, an arc's at `iteration_rate_hz`.
+    /// As [`JobDda::new`], for a [`PhasedDda`] of `phases` iterations per period: each
+    /// segment's DDA runs at `iteration_rate_hz / phases`.
     pub fn with_phases(
         job: &Job,
         unit_mm: f64,
@@ -840,11 +819,8 @@ impl JobDda {
             to_units(&job.start, unit_mm).map_err(|source| JobDdaError { segment: 0, source })?;
         let mut start = first;
         let mut ddas = Vec::with_capacity(job.segments.len());
+        let rate = iteration_rate_hz / f64::from(phases.max(1));
         for (index, segment) in job.segments.iter().enumerate() {
-            let rate = match segment.kind {
-                Segment::Line { .. } => iteration_rate_hz / f64::from(phases.max(1)),
-                Segment::Arc { .. } => iteration_rate_hz,
-            };
             let dda = Dda::new(segment, start, unit_mm, rate).map_err(|source| JobDdaError {
                 segment: index,
                 source,
@@ -919,20 +895,21 @@ impl JobDda {
     }
 }
 
-/// A [`JobDda`] whose line segments run in periods of `phases` iterations (see
-/// [`crate::profile::Profile::dda_phases`]): iteration 0 of a period runs the line DDA's
-/// iteration (ramp, feed-rate accumulator and, on its carry, a clock); the clock's steps then
-/// reach the reference one axis per iteration, x in iteration 1, y in 2, z in 3, and a line is
-/// done at the end of the period of its last clock. Arc segments run one DDA iteration per
-/// iteration, as with `phases = 1`. The inner DDA is set up by [`JobDda::with_phases`] (a line's
-/// ramp and feed numbers count periods).
+/// A [`JobDda`] whose segments run in periods of `phases` iterations (see
+/// [`crate::profile::Profile::dda_phases`]): iteration 0 of a period runs the DDA's iteration
+/// (ramp, feed-rate accumulator and, on its carry, a clock); the clock's steps then reach the
+/// reference one axis per iteration: a line's x in iteration 1, y in 2, z in 3; an arc's major
+/// axis in 1, its minor axis in 2 (3 moves nothing: the microprogram's octant work). A segment is
+/// done at the end of the period of its last clock. The inner DDA is set up by
+/// [`JobDda::with_phases`] (the ramp and feed numbers count periods).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhasedDda {
     inner: JobDda,
     phases: u32,
     phase: u32,
     segment: usize,
-    pending: [i8; 3],
+    /// The world axis each of the phases 1, 2, 3 steps, with its step.
+    pending: [(usize, i8); 3],
     clock: bool,
     done: bool,
     finished: bool,
@@ -955,7 +932,7 @@ impl PhasedDda {
             phases,
             phase: 0,
             segment: 0,
-            pending: [0; 3],
+            pending: [(0, 0), (1, 0), (2, 0)],
             clock: false,
             done: false,
             finished: false,
@@ -966,11 +943,7 @@ impl PhasedDda {
     /// One tracking iteration. `clock` is true in the iterations that move the reference or
     /// start a clock; `steps` are the steps that reach the reference in this iteration.
     pub fn iterate(&mut self) -> JobDdaOutput {
-        let arc_next = || {
-            let next = self.inner.segments().get(self.inner.segment_index());
-            next.is_some_and(|d| matches!(d.interpolator(), Interpolator::Arc(_)))
-        };
-        if self.phases == 1 || (self.phase == 0 && !self.finished && arc_next()) {
+        if self.phases == 1 {
             let out = self.inner.iterate();
             self.position = self.inner.position();
             self.segment = out.segment;
@@ -989,18 +962,34 @@ impl PhasedDda {
         }
         let mut steps = [0i8; 3];
         if self.phase == 0 {
+            // The order the clock's steps reach the reference, fixed before the clock (an arc's
+            // clock may swap its axes' roles at its end).
+            let order = match self
+                .inner
+                .segments()
+                .get(self.inner.segment_index())
+                .map(Dda::interpolator)
+            {
+                Some(Interpolator::Arc(arc)) => {
+                    let (major, minor) = (arc.major_axis(), arc.minor_axis());
+                    [major, minor, 3 - major - minor]
+                }
+                _ => [0, 1, 2],
+            };
             let out = self.inner.iterate();
             self.segment = out.segment;
             self.clock = out.output.clock;
-            self.pending = [0; 3];
             self.done = out.output.done;
-            // A line (an arc took the whole-clock branch above): its steps wait for phases 1..3.
+            self.pending = order.map(|axis| (axis, 0));
             if self.clock {
-                self.pending = out.output.steps;
+                // An arc's normal axis never steps, so its phase 3 stays empty.
+                for slot in &mut self.pending {
+                    slot.1 = out.output.steps[slot.0];
+                }
             }
         } else {
-            let axis = self.phase as usize - 1;
-            steps[axis] = self.pending[axis];
+            let (axis, step) = self.pending[self.phase as usize - 1];
+            steps[axis] = step;
         }
         for (p, s) in self.position.iter_mut().zip(steps) {
             *p += i32::from(s);

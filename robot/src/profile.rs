@@ -170,10 +170,11 @@ pub struct Profile {
     pub azimuth_elevation: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
-    /// runs the ramp and the accumulator, iterations 1, 2, 3 each step one line axis (x, y, z)
-    /// of that clock, so no iteration does more than one axis's work. A line's DDA then runs at
-    /// `iteration_rate_hz / dda_phases`, which divides its highest feed by the same factor; arcs
-    /// run a whole clock an iteration either way (see [`crate::dda::PhasedDda`]).
+    /// runs the ramp and the accumulator, iterations 1, 2, 3 each do one part of that clock (a
+    /// line: one axis each, x, y, z; an arc: the major step, the minor step, the octant's end),
+    /// so no iteration does more than one axis's work. The DDA then runs at
+    /// `iteration_rate_hz / dda_phases`, which divides its highest feed by the same factor (see
+    /// [`crate::dda::PhasedDda`]).
     #[serde(default = "default_dda_phases")]
     pub dda_phases: u32,
     /// Iterations run after the reference has stopped, to let the arm settle.

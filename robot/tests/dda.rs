@@ -1,4 +1,4 @@
-//! The DDA interpolators: lattice accuracy, exact ends, quadrant handling, feed and ramp.
+//! The DDA interpolators: lattice accuracy, ends, octant handling, feed and ramp.
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
@@ -20,24 +20,20 @@ fn v(p: [i32; 3]) -> Vector3<f64> {
     Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
 }
 
-/// Runs a DDA to its end and returns the position after every DDA clock (the start first).
+/// Runs a DDA to its end and returns the position after every DDA clock that moved it (the start
+/// first).
 fn clock_positions(dda: &mut Dda) -> Vec<[i32; 3]> {
     let mut points = vec![dda.position()];
     let mut guard = 0u64;
     while !dda.is_done() {
         let out = dda.iterate();
-        if out.clock {
+        if out.clock && out.steps != [0; 3] {
             points.push(dda.position());
         }
         guard += 1;
         assert!(guard < 50_000_000, "DDA did not finish");
     }
     points
-}
-
-/// The bit length of x (x >= 1).
-fn bits(x: u32) -> u32 {
-    32 - x.leading_zeros()
 }
 
 fn plane_strategy() -> impl Strategy<Value = Plane> {
@@ -92,16 +88,16 @@ proptest! {
         prop_assert_eq!(dda.clocks(), clocks);
     }
 
-    /// Every lattice point of an arc is within one unit of the ideal circle (the circle through
-    /// the start about the center, both on the grid; where the rounded end is off that circle by
-    /// delta, the band widens by delta), the steps are unit steps in the plane, and the arc ends
-    /// exactly at its end point. Covers all planes, both directions, full circles and arcs
-    /// crossing any number of quadrants.
+    /// The midpoint rule: every lattice point of an arc is within 0.6 units of the circle
+    /// through its start, the major axis steps on every clock (a clock moves the point one unit
+    /// on one axis, or on both), the arc stays in its plane and ends within one unit of its end
+    /// (the end on the circle within a unit), at the angle of the end within an eighth of a
+    /// turn. Covers all planes, both directions, full circles and any number of octants.
     #[test]
-    fn arc_lattice_within_one_unit_and_exact_end(
+    fn arc_lattice_within_0_6_units_and_end_within_one(
         plane in plane_strategy(),
         direction in direction_strategy(),
-        radius in 2.0f64..20_000.0,
+        radius in 4.0f64..20_000.0,
         start_angle in 0.0f64..(2.0 * PI),
         sweep in 0.0f64..(2.0 * PI),
         full in any::<bool>(),
@@ -124,31 +120,23 @@ proptest! {
         let (su, sv) = rel(start);
         let (eu, ev) = rel(end);
         let (rs, re) = (su.hypot(sv), eu.hypot(ev));
-        prop_assume!(rs >= 1.0);
+        prop_assume!(rs >= 4.0 && (re - rs).abs() <= 1.0);
         let kind = Segment::Arc { plane, center: v(c), end: v(end), direction };
-        // As fast as the DDA allows (at most one clock an iteration): a small arc moves less
-        // than a unit a clock, so its highest feed is lower; take what the refusal names.
-        let mut dda = match Dda::new(&spec(kind, 4e5, 1e12), start, 1.0, 1e6) {
-            Err(DdaError::FeedTooHigh { max_mm_s, .. }) => {
-                Dda::new(&spec(kind, 0.9 * max_mm_s, 1e12), start, 1.0, 1e6).unwrap()
-            }
-            other => other.unwrap(),
-        };
+        let mut dda = Dda::new(&spec(kind, 4e5, 1e12), start, 1.0, 1e6).unwrap();
         let points = clock_positions(&mut dda);
-        let (low, high) = (rs.min(re) - 1.0, rs.max(re) + 1.0);
         for pair in points.windows(2) {
             let (a, b) = (pair[0], pair[1]);
             prop_assert_eq!(b[inormal], start[inormal]);
-            prop_assert!((b[iu] - a[iu]).abs() <= 1 && (b[iv] - a[iv]).abs() <= 1);
+            let (du, dv) = ((b[iu] - a[iu]).abs(), (b[iv] - a[iv]).abs());
+            prop_assert!(du <= 1 && dv <= 1 && du + dv >= 1, "{:?} -> {:?}", a, b);
             let (u, w) = rel(b);
             let r = u.hypot(w);
-            prop_assert!(r >= low - 1e-9 && r <= high + 1e-9,
-                "point {:?}: radius {} outside [{}, {}]", b, r, low, high);
+            prop_assert!((r - rs).abs() <= 0.6, "point {:?}: radius {} vs {}", b, r, rs);
         }
-        prop_assert_eq!(*points.last().unwrap(), end);
-        // The clock count follows the swept angle (2^n clocks per radian).
-        let n = bits(rs.round() as u32 + 2);
-        let swept = (points.len() - 1) as f64 / f64::from(1u32 << n);
+        let last = *points.last().unwrap();
+        prop_assert_eq!(last, dda.end());
+        prop_assert!((0..3).all(|k| (last[k] - end[k]).abs() <= 1), "ends at {:?}, end {:?}", last, end);
+        // The clocks follow the swept angle: each clock moves one to sqrt 2 units.
         let expected = if full { 2.0 * PI } else {
             let (a0, a1) = (sv.atan2(su), ev.atan2(eu));
             let d = match direction {
@@ -157,8 +145,15 @@ proptest! {
             };
             if d == 0.0 { 2.0 * PI } else { d }
         };
-        prop_assert!((swept - expected).abs() <= 0.01 * expected + 8.0 / rs,
-            "swept {} rad, expected {}", swept, expected);
+        // Each move goes one to sqrt 2 units along the circle; each DDA clock R / (ceil(R) + 1).
+        let moves = (points.len() - 1) as f64;
+        let length = rs * expected;
+        prop_assert!(moves <= length + 2.0 && moves * 2f64.sqrt() >= length - 2.0,
+            "{} moves for {} units of arc", moves, length);
+        let per_clock = rs / (rs.ceil() + 1.0);
+        let clocks = dda.clocks() as f64;
+        prop_assert!((clocks * per_clock - length).abs() <= 2.0 + 0.002 * length,
+            "{} clocks of {} units for {} units of arc", clocks, per_clock, length);
     }
 }
 
@@ -427,14 +422,14 @@ fn ramp_follows_the_trapezoid_and_comes_to_rest() {
     }
 }
 
-/// An arc whose end is far off its circle (the job checks refuse it) still ends at its end.
+/// An arc whose end is off its circle (the job checks refuse it) ends at the lattice point
+/// nearest its end within an eighth of a turn of the end's angle, and says so in `end()`.
 #[test]
-fn arc_with_an_end_off_its_circle_still_terminates_there() {
-    for (end, direction) in [
-        ([1, 0, 0], Direction::Ccw),
-        ([0, 0, 0], Direction::Cw),
-        ([900, 900, 0], Direction::Ccw),
-        ([-3, 400, 0], Direction::Cw),
+fn arc_with_an_end_off_its_circle_ends_at_the_nearest_lattice_point() {
+    for (end, direction, expect) in [
+        ([900, 900, 0], Direction::Ccw, [318, 318, 0]),
+        ([-3, 400, 0], Direction::Cw, [-3, 450, 0]),
+        ([440, 0, 0], Direction::Ccw, [450, 0, 0]),
     ] {
         let kind = Segment::Arc {
             plane: Plane::XY,
@@ -444,7 +439,8 @@ fn arc_with_an_end_off_its_circle_still_terminates_there() {
         };
         let mut dda = Dda::new(&spec(kind, 4e5, 1e12), [450, 0, 0], 1.0, 1e6).unwrap();
         let points = clock_positions(&mut dda);
-        assert_eq!(*points.last().unwrap(), end);
+        assert_eq!(*points.last().unwrap(), expect, "end {end:?}");
+        assert_eq!(dda.end(), expect);
     }
 }
 
@@ -512,6 +508,14 @@ fn setup_errors() {
         err(spec(off_plane, 10.0, 1e3), 1.0, 5e4),
         DdaError::ArcNotInPlane { start: 0, end: 5 }
     ));
+    let tiny = Segment::Arc {
+        plane: Plane::XY,
+        center: Vector3::new(-0.3, 0.0, 0.0),
+        end: Vector3::new(-0.6, 0.0, 0.0),
+        direction: Direction::Ccw,
+    };
+    let message = err(spec(tiny, 1.0, 1e3), 0.1, 5e4).to_string();
+    assert!(message.contains("below the least of 4 units"), "{message}");
 }
 
 /// A job's segments run one after the other, each ending exactly at its end point; `done` comes

@@ -2,8 +2,8 @@
 //! budget, bounded statically, faults, and the generated code kept fresh.
 
 use interp::harness::{
-    IterationMeter, Microprogram, compare, job_words, run_words, static_iteration_bound,
-    static_line_iteration_bound, static_settle_bound,
+    IterationMeter, Microprogram, compare, job_words, run_words, static_arc_iteration_bound,
+    static_iteration_bound, static_line_iteration_bound, static_settle_bound,
 };
 use robot::job::{Job, default_suite};
 use robot::kinematics::Geometry;
@@ -125,6 +125,9 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
     let line = static_line_iteration_bound(&program)
         .expect("bound")
         .worst_cycles;
+    let arc = static_arc_iteration_bound(&program)
+        .expect("bound")
+        .worst_cycles;
     let settle = static_settle_bound(&program).expect("bound").worst_cycles;
     // The static bounds count the wait word's last cycle, the meter does not: never below.
     assert!(
@@ -135,13 +138,14 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
         line > worst_line,
         "line bound {line} below the measured {worst_line}"
     );
-    assert!(line <= bound && settle < line);
-    // Lines are proven within the period on every path; arcs are not yet (microcode/README.md).
+    assert_eq!(bound, line.max(arc));
+    assert!(settle < bound);
+    // Every path of every iteration, lines and arcs, within the period.
     assert!(
-        line <= period,
-        "line bound {line} over the {period}-cycle iteration"
+        bound <= period,
+        "iteration bound {bound} over the {period}-cycle iteration"
     );
-    assert!(line * 10 <= 1000);
+    assert!(bound * 10 <= 1000);
 }
 
 /// The most cycles any 10 successive iterations take: one output-unit increment at 500 mm/s.
@@ -154,13 +158,20 @@ fn worst_increment(iterations: &[u64]) -> u64 {
 }
 
 #[test]
-fn precision_lines_fit_fifty_cycles_measured_and_on_every_path() {
-    // The phased line loop (microcode/loop4.uasm): 100,000 iterations/s at 5 MHz leave 50 cycles.
+fn precision_fits_fifty_cycles_measured_and_on_every_path() {
+    // The phased loops (microcode/loop4.uasm), lines and arcs: 100,000 iterations/s at 5 MHz
+    // leave 50 cycles.
     let p = Profile::precision();
     let period = u64::from(p.cycles_per_iteration());
     assert_eq!(period, 50);
     let mut worst_line = 0;
-    for name in ["diagonal-space-100", "edge-z-100"] {
+    let mut worst_arc = 0;
+    for name in [
+        "diagonal-space-100",
+        "edge-z-100",
+        "circle-yz-cw-100",
+        "arc-xy-cw-50",
+    ] {
         let (model_run, machine, meter, _) = run(&p, name);
         assert_eq!(compare(&model_run, &machine), None, "{name}");
         let worst = *meter.iterations.iter().max().expect("iterations");
@@ -174,20 +185,32 @@ fn precision_lines_fit_fifty_cycles_measured_and_on_every_path() {
             per_increment <= 500,
             "{name}: {per_increment} cycles for one increment"
         );
-        worst_line = worst_line.max(worst);
+        if name.contains("arc") || name.contains("circle") {
+            worst_arc = worst_arc.max(worst);
+        } else {
+            worst_line = worst_line.max(worst);
+        }
     }
     let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
-    let line = static_line_iteration_bound(&program)
+    let bounds = [
+        ("line", static_line_iteration_bound(&program), worst_line),
+        ("arc", static_arc_iteration_bound(&program), worst_arc),
+    ];
+    for (what, bound, measured) in bounds {
+        let bound = bound.expect("bound").worst_cycles;
+        assert!(
+            bound > measured,
+            "{what} bound {bound} below the measured {measured}"
+        );
+        assert!(
+            bound <= period,
+            "{what} bound {bound} over the {period}-cycle iteration"
+        );
+    }
+    let all = static_iteration_bound(&program)
         .expect("bound")
         .worst_cycles;
-    assert!(
-        line > worst_line,
-        "line bound {line} below the measured {worst_line}"
-    );
-    assert!(
-        line <= period,
-        "line bound {line} over the {period}-cycle iteration"
-    );
+    assert!(all <= period, "iteration bound {all} over {period} cycles");
 }
 
 #[test]
