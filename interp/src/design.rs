@@ -103,6 +103,11 @@ pub fn combinations() -> Vec<(String, Profile)> {
         "paper + azimuth/elevation rules (float study: needs a multiplier)",
         &|p| p.azimuth_elevation = true,
     ));
+    out.push(with(
+        &paper,
+        "paper + elevation rule for theta2 only (float study: needs a multiplier)",
+        &|p| p.elevation = true,
+    ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
         p.dead_band.position_mm = 0.0
@@ -134,6 +139,11 @@ pub fn combinations() -> Vec<(String, Profile)> {
         &precision,
         "precision + azimuth/elevation rules (float study: needs a multiplier)",
         &|p| p.azimuth_elevation = true,
+    ));
+    out.push(with(
+        &precision,
+        "precision + elevation rule for theta2 only (float study: needs a multiplier)",
+        &|p| p.elevation = true,
     ));
     out
 }
@@ -266,7 +276,7 @@ pub fn evaluate(
     for (name, profile) in combinations() {
         let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
         // A float study has no microprogram: the machine would need a multiplier.
-        let (form, line, all) = if profile.azimuth_elevation {
+        let (form, line, all) = if profile.float_only() {
             (Form::Float, None, None)
         } else {
             let program = build(root, scratch, &model)?;

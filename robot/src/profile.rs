@@ -168,6 +168,11 @@ pub struct Profile {
     /// machine would need a multiplier: the fixed-point model and the microprogram refuse it.
     #[serde(default)]
     pub azimuth_elevation: bool,
+    /// A study, in the float model only: theta2 on the elevation error (as in
+    /// `azimuth_elevation`), theta1 on the X/Y test. Three products of an error and a table sum
+    /// (the elevation direction's components), so also a multiplier.
+    #[serde(default)]
+    pub elevation: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
     /// runs the ramp and the accumulator, iterations 1, 2, 3 each do one part of that clock (a
@@ -243,6 +248,7 @@ impl Profile {
             theta2_lever: Theta2Lever::Zam,
             theta2_band: Theta2Band::HalfStep,
             azimuth_elevation: false,
+            elevation: false,
             dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
@@ -273,6 +279,7 @@ impl Profile {
             theta2_lever: Theta2Lever::Zam,
             theta2_band: Theta2Band::HalfStep,
             azimuth_elevation: false,
+            elevation: false,
             dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),
@@ -286,6 +293,11 @@ impl Profile {
             "precision" => Some(Profile::precision()),
             _ => None,
         }
+    }
+
+    /// The profile asks for a rule only the float model has (`azimuth_elevation`, `elevation`).
+    pub fn float_only(&self) -> bool {
+        self.azimuth_elevation || self.elevation
     }
 
     /// A profile from TOML: the built-in profile named by `base` (default `paper`) with the

@@ -380,7 +380,7 @@ pub enum TrackError {
         /// The kinematics error.
         source: KinematicsError,
     },
-    /// The profile asks for a rule only the float model has (`Profile::azimuth_elevation`).
+    /// The profile asks for a rule only the float model has (`Profile::float_only`).
     #[error(
         "profile {0}: the azimuth and elevation rules exist in the float model only (they need a multiplier)"
     )]
@@ -479,7 +479,7 @@ impl Interpolator {
             &job.orientation,
         );
         let rotation = job.orientation;
-        if form == Form::Fixed && self.profile.azimuth_elevation {
+        if form == Form::Fixed && self.profile.float_only() {
             return Err(TrackError::FloatOnly(self.profile.name.clone()));
         }
         let mut tracker: Box<dyn Tracker + '_> = match form {

@@ -387,23 +387,37 @@ fn the_algorithm_document_shows_the_current_programs() {
 }
 
 #[test]
-fn the_azimuth_elevation_study_runs_in_float_only() {
-    let mut profile = Profile::paper();
-    profile.azimuth_elevation = true;
-    let interp = robot::track::Interpolator::new(Geometry::PAPER, &profile).unwrap();
+fn the_azimuth_elevation_and_elevation_studies_run_in_float_only() {
     let job = robot::job::default_suite()
         .into_iter()
-        .find(|j| j.name == "edge-x-10")
+        .find(|j| j.name == "diagonal-space-100")
         .unwrap();
-    assert!(matches!(
-        interp.run(&job, robot::track::Form::Fixed),
-        Err(robot::track::TrackError::FloatOnly(_))
-    ));
-    let run = interp.run(&job, robot::track::Form::Float).unwrap();
-    let m = robot::measure::measure(&run, &job, &Geometry::PAPER, &Default::default());
-    assert!(
-        m.report.path_error_max_mm < 0.2,
-        "{}",
-        m.report.path_error_max_mm
-    );
+    let plain = Profile::paper();
+    let base = robot::track::Interpolator::new(Geometry::PAPER, &plain)
+        .unwrap()
+        .run(&job, robot::track::Form::Float)
+        .unwrap();
+    for study in 0..2 {
+        let mut profile = Profile::paper();
+        if study == 0 {
+            profile.azimuth_elevation = true;
+        } else {
+            profile.elevation = true;
+        }
+        let interp = robot::track::Interpolator::new(Geometry::PAPER, &profile).unwrap();
+        assert!(matches!(
+            interp.run(&job, robot::track::Form::Fixed),
+            Err(robot::track::TrackError::FloatOnly(_))
+        ));
+        let run = interp.run(&job, robot::track::Form::Float).unwrap();
+        let m = robot::measure::measure(&run, &job, &Geometry::PAPER, &Default::default());
+        assert!(
+            m.report.path_error_max_mm < 0.2,
+            "{}",
+            m.report.path_error_max_mm
+        );
+        // The study's rules decide differently from the X/Y and Z tests.
+        let steps = |r: &robot::track::Run| r.records.iter().map(|x| x.steps).collect::<Vec<_>>();
+        assert!(steps(&run) != steps(&base), "study {study} changed nothing");
+    }
 }

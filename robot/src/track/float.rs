@@ -29,6 +29,7 @@ pub struct FloatTracker {
     bands: [f64; 6],
     theta2_half_step: bool,
     azimuth_elevation: bool,
+    elevation: bool,
     fault: bool,
     iteration: u64,
 }
@@ -56,6 +57,7 @@ impl FloatTracker {
             bands: BAND_WORDS.map(|w| profile.dead_band.lsb(w, profile) as f64),
             theta2_half_step: profile.theta2_band == crate::profile::Theta2Band::HalfStep,
             azimuth_elevation: profile.azimuth_elevation,
+            elevation: profile.elevation || profile.azimuth_elevation,
             fault: false,
             iteration: 0,
         }
@@ -126,24 +128,34 @@ impl Tracker for FloatTracker {
         e[5] = 4.0 * (c6 - (c234 * o.z - s234 * (c1 * o.x + s1 * o.y))) * k;
         levers[5] = -1;
 
-        if self.azimuth_elevation {
-            // theta2: the error along u2 = dP/dtheta2 / |dP/dtheta2| = (-Z c1, -Z s1, r) / |(Z, r)|;
-            // theta1: the error along u1 = (-s1, c1, 0), the way a theta1 step turns P (twice, in
-            // the lateral word's units). E = (P - Pref) . u, lever +1: as the Z test, along the
-            // direction the joint moves the point.
+        if self.elevation {
+            // theta2: the error along u2 = dP/dtheta2 / |dP/dtheta2| = (-Z c1, -Z s1, r) / |(Z, r)|.
+            // E = (P - Pref) . u, lever +1: as the Z test, along the direction the joint moves
+            // the point.
             let r = g.radial(&q);
             let len = r.hypot(p.z).max(1e-9);
             let u2 = Vector3::new(-p.z * c1, -p.z * s1, r) / len;
             e[1] = (p - reference).dot(&u2) / fine;
             levers[1] = 1;
+        }
+        if self.azimuth_elevation {
+            // theta1: the error along u1 = (-s1, c1, 0), the way a theta1 step turns P (twice, in
+            // the lateral word's units).
             let u1 = Vector3::new(-s1, c1, 0.0);
             e[0] = 2.0 * (p - reference).dot(&u1) / fine;
             levers[0] = 1;
         }
         let mut bands = self.bands;
         if self.theta2_half_step {
-            // Step only when it reduces |Z - Zref|: half of one step's dZ = r dtheta.
-            bands[1] = g.radial(&q).abs() * self.dtheta / 2.0 / fine;
+            // Step only when it reduces the error: half of what one step moves the point along
+            // the error's direction, dZ = r dtheta for the Z test, |dP| = |(Z, r)| dtheta along
+            // u2 for the elevation test.
+            let lever = if self.elevation {
+                g.radial(&q).hypot(p.z)
+            } else {
+                g.radial(&q).abs()
+            };
+            bands[1] = lever * self.dtheta / 2.0 / fine;
         }
         let mut steps = [0i8; 6];
         for j in 0..6 {
