@@ -51,14 +51,6 @@ pub enum HarnessError {
         /// Why.
         message: String,
     },
-    /// The microprogram does not do this kind of segment yet.
-    #[error("job {job}: segment {segment}: arcs are not in the microprogram yet")]
-    Arc {
-        /// Job.
-        job: String,
-        /// Segment.
-        segment: usize,
-    },
     /// The machine could not be built.
     #[error("machine: {0}")]
     Machine(String),

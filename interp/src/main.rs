@@ -316,9 +316,6 @@ fn main() -> ExitCode {
                                 println!("    mismatch: {m}");
                             }
                         }
-                        for s in &report.skipped {
-                            println!("    not run on the machine: {s}");
-                        }
                         println!("{}", interp::suite::summary(&report));
                         reports.push(report);
                     }

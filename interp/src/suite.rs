@@ -126,11 +126,9 @@ pub struct ProfileReport {
     pub iterations_per_increment: u64,
     /// The jobs.
     pub jobs: Vec<JobResult>,
-    /// Jobs the microprogram cannot run yet, with why.
-    pub skipped: Vec<String>,
 }
 
-/// Runs the jobs for one profile; jobs the microprogram cannot do yet are listed apart.
+/// Runs the jobs for one profile.
 pub fn run_suite(
     root: &Path,
     model: &Interpolator,
@@ -146,15 +144,8 @@ pub fn run_suite(
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
     let mut results = Vec::new();
-    let mut skipped = Vec::new();
     for job in jobs {
-        match run_one(&program, model, job) {
-            Ok(r) => results.push(r),
-            Err(HarnessError::Arc { job, segment }) => {
-                skipped.push(format!("{job} (segment {segment} is an arc)"))
-            }
-            Err(e) => return Err(e),
-        }
+        results.push(run_one(&program, model, job)?);
     }
     let p = &model.profile;
     let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
@@ -170,7 +161,6 @@ pub fn run_suite(
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
         jobs: results,
-        skipped,
     })
 }
 
