@@ -258,7 +258,8 @@ impl Profile {
     /// The finer machine: 0.05 mm unit, 131,072 counts per turn (0.00275°), 100,000
     /// iterations/s (50 cycles at 5 MHz), a half-unit DDA reference (0.025 mm: a quarter unit
     /// would need 2 a1 a2 read twice) run in periods of four iterations (`dda_phases`: one part
-    /// of the DDA per iteration, which is what fits 50 cycles; lines up to 625 mm/s or more), a
+    /// of the DDA per iteration, which is what fits 50 cycles; lines up to 625 mm/s or more, arcs
+    /// up to 568 mm/s or more), a
     /// 0.02 mm dead band on the lateral test and theta2's half-step band with the ZAM lever
     /// (`interp design` measures the choices).
     pub fn precision() -> Profile {
