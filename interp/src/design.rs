@@ -53,7 +53,8 @@ pub struct Row {
     pub static_line_cycles: Option<u64>,
     /// Static worst-case cycles of one iteration, every path (arcs included).
     pub static_all_cycles: Option<u64>,
-    /// The highest iteration rate at the clock, from the line bound, Hz (NaN for a float study).
+    /// The highest iteration rate at the clock, from the bound of every path, Hz (NaN for a
+    /// float study).
     pub max_rate_hz: f64,
     /// Iterations per output unit at that rate and 500 mm/s.
     pub iterations_per_unit_50: f64,
@@ -290,7 +291,7 @@ pub fn evaluate(
         for &feed in feeds {
             let jobs = at_feed(&base, feed);
             let (err, orient, refused, lost) = accuracy(&model, &jobs, form);
-            let max_rate = line.map_or(f64::NAN, |l| f64::from(profile.clock_hz) / l as f64);
+            let max_rate = all.map_or(f64::NAN, |a| f64::from(profile.clock_hz) / a as f64);
             rows.push(Row {
                 name: name.clone(),
                 options: options_text(&profile),
@@ -357,16 +358,19 @@ pub fn table(rows: &[Row]) -> String {
         } else {
             "- | -".to_string()
         };
+        let random = if r.random_jobs == 0 {
+            "- / -".to_string()
+        } else {
+            format!("{:.4} / {:.4}", r.random_worst_mm, r.random_median_mm)
+        };
         writeln!(
             out,
-            "| {} | {} | {:.0} | {} ({}) | {:.4} / {:.4} | {:.4} / {:.4} | {:.4} | {} | {} | {rate} |",
+            "| {} | {} | {:.0} | {} ({}) | {random} | {:.4} / {:.4} | {:.4} | {} | {} | {rate} |",
             r.name,
             r.form,
             r.feed_mm_s,
             r.random_jobs,
             r.random_refused,
-            r.random_worst_mm,
-            r.random_median_mm,
             r.suite_worst_mm,
             r.suite_median_mm,
             r.orientation_worst_deg,
@@ -382,25 +386,123 @@ pub fn table(rows: &[Row]) -> String {
             writeln!(out, "{}: {}", r.name, r.options).unwrap();
         }
     }
+    writeln!(out).unwrap();
+    out.push_str(&goals(rows));
     out
 }
 
-/// Accuracy against microcycles as an SVG chart: one point per combination and feed (the worst
-/// path error on the random set against the static line-iteration cycles).
+/// A profile's goal (issue 7): the worst path error on every path of the random set and the
+/// suite at each of the feeds, mm, and the cycles of an iteration, every path.
+struct Goal {
+    profile: &'static str,
+    worst_mm: f64,
+    feeds: &'static [f64],
+    cycles: u64,
+}
+
+const GOALS: [Goal; 2] = [
+    Goal {
+        profile: "paper",
+        worst_mm: 0.15,
+        feeds: &[500.0, 1000.0],
+        cycles: 100,
+    },
+    Goal {
+        profile: "precision",
+        worst_mm: 0.07,
+        feeds: &[500.0],
+        cycles: 50,
+    },
+];
+
+/// The goals, met or missed by how much, for each chosen combination, with the rows that do
+/// better (what they would take).
+pub fn goals(rows: &[Row]) -> String {
+    let mut out = String::from("Goals:\n");
+    for goal in &GOALS {
+        let chosen = format!("{} (chosen)", goal.profile);
+        for &feed in goal.feeds {
+            let Some(r) = rows
+                .iter()
+                .find(|r| r.name == chosen && r.feed_mm_s == feed)
+            else {
+                continue;
+            };
+            let worst = r.random_worst_mm.max(r.suite_worst_mm);
+            let verdict = if worst <= goal.worst_mm {
+                "met".to_string()
+            } else {
+                format!("missed by {:.4} mm", worst - goal.worst_mm)
+            };
+            let refused = if r.random_refused > 0 {
+                format!(
+                    " ({} of {} random jobs refused at this feed)",
+                    r.random_refused,
+                    r.random_jobs + r.random_refused
+                )
+            } else {
+                String::new()
+            };
+            writeln!(
+                out,
+                "- {chosen} at {feed:.0} mm/s: worst {worst:.4} mm on the random set and the suite{refused}, goal {:.2} mm: {verdict}.",
+                goal.worst_mm
+            )
+            .unwrap();
+            if worst > goal.worst_mm {
+                for better in rows.iter().filter(|b| {
+                    b.name.starts_with(goal.profile)
+                        && b.name != chosen
+                        && b.feed_mm_s == feed
+                        && b.random_jobs > 0
+                        && b.random_worst_mm.max(b.suite_worst_mm) < worst
+                }) {
+                    let cycles = better
+                        .static_all_cycles
+                        .map_or("no microprogram".to_string(), |c| format!("{c} cycles"));
+                    writeln!(
+                        out,
+                        "  - {}: {:.4} mm ({cycles})",
+                        better.name,
+                        better.random_worst_mm.max(better.suite_worst_mm)
+                    )
+                    .unwrap();
+                }
+            }
+        }
+        if let Some(r) = rows.iter().find(|r| r.name == chosen) {
+            if let Some(c) = r.static_all_cycles {
+                let verdict = if c <= goal.cycles { "met" } else { "missed" };
+                writeln!(
+                    out,
+                    "- {chosen}: {c} static cycles per iteration on every path, goal {}: {verdict}.",
+                    goal.cycles
+                )
+                .unwrap();
+            }
+        }
+    }
+    out
+}
+
+/// Accuracy against microcycles as an SVG chart: one point per combination and feed that ran
+/// random jobs (the worst path error on the random set against the static cycles of an
+/// iteration, every path).
 pub fn chart(rows: &[Row]) -> Result<String, String> {
     let points: Vec<(String, f64, f64)> = rows
         .iter()
+        .filter(|r| r.random_jobs > 0)
         .filter_map(|r| {
             Some((
                 format!("{} @{:.0}", r.name, r.feed_mm_s),
-                r.static_line_cycles? as f64,
+                r.static_all_cycles? as f64,
                 r.random_worst_mm,
             ))
         })
         .collect();
     robot::measure::scatter_svg(
         "design space: worst path error on the random set vs static cycles per iteration",
-        "static worst-case cycles of a line iteration",
+        "static worst-case cycles of an iteration",
         "worst path error, mm",
         &points,
     )
