@@ -508,3 +508,64 @@ pub fn chart(rows: &[Row]) -> Result<String, String> {
     )
     .map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(name: &str, feed: f64, random: f64, suite: f64, cycles: Option<u64>) -> Row {
+        Row {
+            name: name.into(),
+            options: String::new(),
+            feed_mm_s: feed,
+            random_jobs: 20,
+            random_refused: 0,
+            random_worst_mm: random,
+            random_median_mm: random / 2.0,
+            suite_worst_mm: suite,
+            suite_median_mm: suite / 2.0,
+            orientation_worst_deg: 0.01,
+            lost: 0,
+            form: "fixed".into(),
+            static_line_cycles: cycles,
+            static_all_cycles: cycles,
+            max_rate_hz: f64::NAN,
+            iterations_per_unit_50: 0.0,
+            iterations_per_unit_100: 0.0,
+            period_cycles: 100,
+        }
+    }
+
+    #[test]
+    fn goals_say_met_or_by_how_much_and_what_does_better() {
+        let rows = [
+            row("paper (chosen)", 500.0, 0.20, 0.10, Some(83)),
+            row("paper (chosen)", 1000.0, 0.12, 0.10, Some(83)),
+            row("paper, other", 500.0, 0.14, 0.09, None),
+            row("paper, worse", 500.0, 0.30, 0.09, Some(80)),
+            row("precision (chosen)", 500.0, 0.06, 0.05, Some(51)),
+        ];
+        let text = goals(&rows);
+        assert!(
+            text.contains("paper (chosen) at 500 mm/s: worst 0.2000 mm"),
+            "{text}"
+        );
+        assert!(text.contains("missed by 0.0500 mm"), "{text}");
+        assert!(
+            text.contains("  - paper, other: 0.1400 mm (no microprogram)"),
+            "{text}"
+        );
+        assert!(!text.contains("paper, worse"), "{text}");
+        assert!(
+            text.contains("paper (chosen) at 1000 mm/s: worst 0.1200 mm"),
+            "{text}"
+        );
+        assert!(text.contains("goal 0.15 mm: met."), "{text}");
+        assert!(text.contains("83 static cycles per iteration on every path, goal 100: met."));
+        assert!(
+            text.contains("precision (chosen) at 500 mm/s: worst 0.0600 mm"),
+            "{text}"
+        );
+        assert!(text.contains("51 static cycles per iteration on every path, goal 50: missed."));
+    }
+}
