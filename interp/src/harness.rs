@@ -294,16 +294,18 @@ pub fn compare(model: &Run, machine: &MachineRun) -> Option<Mismatch> {
 /// The words that wait for the timer tick: `CJP cc=TICK pol=FALSE` to themselves. Every
 /// iteration begins when one of them lets go (the settle loop's `siter` among them).
 pub fn wait_words(program: &Microprogram) -> Vec<u16> {
+    self_waits(program, isa::microword::Condition::TICK)
+}
+
+/// The words that wait on themselves for `cc` (`CJP cc=.. pol=FALSE` to their own address).
+fn self_waits(program: &Microprogram, cc: isa::microword::Condition) -> Vec<u16> {
     use isa::am2910::Instruction;
-    use isa::microword::{Condition, Polarity};
+    use isa::microword::Polarity;
     (0..isa::microword::MICROSTORE_WORDS as u16)
         .filter(|&a| {
             program.image.get(usize::from(a)).is_some_and(|w| {
                 let d = w.decode();
-                d.seq == Instruction::CJP
-                    && d.cc == Condition::TICK
-                    && d.pol == Polarity::FALSE
-                    && d.ba == a
+                d.seq == Instruction::CJP && d.cc == cc && d.pol == Polarity::FALSE && d.ba == a
             })
         })
         .collect()
@@ -311,8 +313,8 @@ pub fn wait_words(program: &Microprogram) -> Vec<u16> {
 
 /// Counts, for every iteration, the cycles the machine is busy: from the word after a wait for
 /// the timer tick ([`wait_words`]) to the next such word, less the cycles spent waiting. A
-/// segment load at a segment's end counts to the iteration that ended it; the job load before the
-/// first iteration does not count. An iteration longer than the timer period shows as such: the
+/// segment load at a segment's end counts to the iteration that ended it (and the iteration is
+/// listed in `segment_changes`); the job load before the first iteration does not count. An iteration longer than the timer period shows as such: the
 /// tick is already set when the next wait is reached.
 ///
 /// It watches no cycle: the emulator stamps the entries and exits of the wait words and of the
@@ -321,11 +323,16 @@ pub fn wait_words(program: &Microprogram) -> Vec<u16> {
 pub struct IterationMeter {
     wait: Vec<bool>,
     marks: Vec<u16>,
+    next_seg: u16,
     start: Option<u64>,
     waited: u64,
     wait_from: Option<u64>,
+    changing: bool,
     /// Busy cycles of each iteration, in order.
     pub iterations: Vec<u64>,
+    /// The iterations (indices into `iterations`) that went through `next_seg`: a segment
+    /// change, with the next segment's set-up from the mailbox (or the job's end).
+    pub segment_changes: Vec<usize>,
 }
 
 impl IterationMeter {
@@ -339,13 +346,68 @@ impl IterationMeter {
             marks.push(a);
             marks.push(((usize::from(a) + 1) % words) as u16);
         }
+        let next_seg = program.label("next_seg")? as u16;
+        marks.push(next_seg);
         marks.sort_unstable();
         marks.dedup();
         Ok(IterationMeter {
             wait,
             marks,
+            next_seg,
             ..IterationMeter::default()
         })
+    }
+
+    /// Busy cycles of the iterations that did not change segments.
+    pub fn tracking_iterations(&self) -> Vec<u64> {
+        let mut change = self.segment_changes.iter().peekable();
+        let mut out = Vec::with_capacity(self.iterations.len());
+        for (i, &c) in self.iterations.iter().enumerate() {
+            if change.peek() == Some(&&i) {
+                change.next();
+            } else {
+                out.push(c);
+            }
+        }
+        out
+    }
+
+    /// The most cycles any `window` successive iterations without a segment change take (a
+    /// segment change happens at rest: no increment of the path is made across it).
+    pub fn worst_window(&self, window: usize) -> u64 {
+        let mut worst = 0;
+        let mut from = 0;
+        let mut ends: Vec<usize> = self.segment_changes.clone();
+        ends.push(self.iterations.len());
+        for end in ends {
+            let run = &self.iterations[from..end];
+            if !run.is_empty() {
+                let w = window.min(run.len()).max(1);
+                worst = run
+                    .windows(w)
+                    .map(|w| w.iter().sum::<u64>())
+                    .fold(worst, u64::max);
+            }
+            from = end + 1;
+        }
+        worst
+    }
+
+    /// The most busy cycles of a segment change (0 without one).
+    pub fn worst_segment_change(&self) -> u64 {
+        self.segment_changes
+            .iter()
+            .map(|&i| self.iterations[i])
+            .max()
+            .unwrap_or(0)
+    }
+
+    fn push(&mut self, cycles: u64) {
+        if self.changing {
+            self.segment_changes.push(self.iterations.len());
+            self.changing = false;
+        }
+        self.iterations.push(cycles);
     }
 }
 
@@ -364,6 +426,14 @@ impl emu::Observer for IterationMeter {
 
     fn mark(&mut self, e: &emu::MarkEvent) {
         use emu::MarkKind::{Enter, Leave};
+        if e.address == self.next_seg {
+            // The iteration under way loads the next segment (or ends the job); the first
+            // segment's load comes before the first iteration.
+            if e.kind == Enter && self.start.is_some() {
+                self.changing = true;
+            }
+            return;
+        }
         match (self.wait[usize::from(e.address)], e.kind) {
             (true, Enter) => self.wait_from = Some(e.cycle),
             (true, Leave) => {
@@ -374,7 +444,7 @@ impl emu::Observer for IterationMeter {
             // The word after a wait: an iteration starts (and the one before it ends).
             (false, Enter) => {
                 if let Some(start) = self.start {
-                    self.iterations.push(e.cycle - start - self.waited);
+                    self.push(e.cycle - start - self.waited);
                 }
                 self.start = Some(e.cycle);
                 self.waited = 0;
@@ -387,7 +457,8 @@ impl emu::Observer for IterationMeter {
         // The last iteration ends with the halt, whose cycle it counts.
         if machine.is_halted() {
             if let Some(start) = self.start.take() {
-                self.iterations.push(machine.cycles() - start - self.waited);
+                let cycles = machine.cycles() - start - self.waited;
+                self.push(cycles);
             }
         }
         Ok(())
@@ -471,6 +542,59 @@ pub fn static_arc_iteration_bound(program: &Microprogram) -> Result<bound::Bound
         .filter(|&a| in_arc_chain(program, a))
         .collect();
     iteration_bound(program, &starts)
+}
+
+/// The static worst case of a segment's set-up: from `next_seg` (the mailbox holding the whole
+/// segment, as the host hands it over: every mailbox wait passes at once) to the first wait
+/// word, through the command's dispatch, the set-up and the segment's first DDA work. A segment
+/// change iteration is at most the iteration bound up to `next_seg` plus this.
+pub fn static_setup_bound(program: &Microprogram) -> Result<bound::Bound, String> {
+    let s = &program.symbols;
+    let from = program.label("next_seg").map_err(|e| e.to_string())? as u16;
+    let mut q = bound::Query::new(from, from);
+    q.to = wait_words(program);
+    for end in ["fault_limit", "fault_lost", "done"] {
+        q.to.push(program.label(end).map_err(|e| e.to_string())? as u16);
+    }
+    q.loop_bounds = bound::LoopBound::from_labels(s);
+    q.counter = Some(program.label("track_y").map_err(|e| e.to_string())? as u16);
+    for poll in self_waits(program, isa::microword::Condition::MBOX) {
+        q.exclude.push(bound::Exclusion::Edge {
+            from: poll,
+            to: poll,
+        });
+    }
+    // The commands next_seg dispatches on, and the arc chains' entries seg_arc dispatches on.
+    q.map_targets = ["seg_line", "seg_arc", "job_end"]
+        .iter()
+        .map(|l| program.label(l).map(|a| a as u16))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    let chains: Vec<u16> = s
+        .labels()
+        .into_iter()
+        .filter(|(_, name)| name.starts_with("a_") && name.ends_with(".go"))
+        .map(|(a, _)| a as u16)
+        .collect();
+    // The JMAP list is one for every JMAP: leave out what each JMAP cannot take (next_seg's
+    // takes a command, seg_arc's last word a chain entry).
+    let commands = q.map_targets.clone();
+    let command_map = from + 1;
+    let chain_map = program.label("seg_arc.v").map_err(|e| e.to_string())? as u16 + 1;
+    for &c in &chains {
+        q.exclude.push(bound::Exclusion::Edge {
+            from: command_map,
+            to: c,
+        });
+    }
+    for &c in &commands {
+        q.exclude.push(bound::Exclusion::Edge {
+            from: chain_map,
+            to: c,
+        });
+    }
+    q.map_targets.extend(chains);
+    bound::analyze(&program.image, s, &q).map_err(|e| e.to_string())
 }
 
 /// The static worst case of one settle iteration (tracking only), from `siter`.

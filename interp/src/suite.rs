@@ -3,7 +3,7 @@
 use crate::harness::{
     HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words,
     static_arc_iteration_bound, static_iteration_bound, static_line_iteration_bound,
-    static_settle_bound,
+    static_settle_bound, static_setup_bound,
 };
 use robot::job::Job;
 use robot::measure::{LostCriteria, measure};
@@ -20,15 +20,20 @@ pub struct JobResult {
     pub profile: String,
     /// Iterations run (strobes).
     pub iterations: usize,
-    /// Worst busy cycles of one iteration on the machine.
+    /// Worst busy cycles of one iteration on the machine, segment changes apart.
     pub worst_iteration_cycles: u64,
+    /// Worst busy cycles of an iteration that changed segments (the tracking, the next
+    /// segment's set-up from the mailbox and its first DDA work; or the job's end).
+    pub worst_segment_change_cycles: u64,
+    /// Segment changes (one per segment: the last one is the job's end).
+    pub segment_changes: usize,
     /// The iteration period the timer sets (cycles available per iteration).
     pub period_cycles: u32,
     /// Iterations per output-unit increment at the job's highest feed.
     pub iterations_per_increment: f64,
     /// Worst busy cycles of one output-unit increment at 500 mm/s: the most busy cycles of any
-    /// run of that many consecutive iterations (10 for both profiles). The budget is 1,000 at
-    /// 5 MHz.
+    /// run of that many consecutive iterations within a segment (10 for both profiles; a
+    /// segment change is at rest). The budget is 1,000 (paper) or 500 (precision) at 5 MHz.
     pub worst_increment_cycles: u64,
     /// Worst path error, mm (of the machine's joint trajectory: the model's when the streams
     /// match).
@@ -76,12 +81,7 @@ pub fn run_one(
     let window = (model.profile.unit_mm / 500.0 * f64::from(model.profile.iteration_rate_hz))
         .round()
         .max(1.0) as usize;
-    let worst_increment = meter
-        .iterations
-        .windows(window.min(meter.iterations.len()).max(1))
-        .map(|w| w.iter().sum::<u64>())
-        .max()
-        .unwrap_or(0);
+    let worst_increment = meter.worst_window(window);
     let feed = job.segments.iter().map(|s| s.feed_mm_s).fold(0.0, f64::max);
     let iterations_per_increment =
         model.profile.unit_mm / feed * f64::from(model.profile.iteration_rate_hz);
@@ -89,7 +89,9 @@ pub fn run_one(
         job: job.name.clone(),
         profile: model.profile.name.clone(),
         iterations: machine.strobes.len(),
-        worst_iteration_cycles: meter.iterations.iter().copied().max().unwrap_or(0),
+        worst_iteration_cycles: meter.tracking_iterations().into_iter().max().unwrap_or(0),
+        worst_segment_change_cycles: meter.worst_segment_change(),
+        segment_changes: meter.segment_changes.len(),
         period_cycles: period,
         iterations_per_increment,
         worst_increment_cycles: worst_increment,
@@ -120,6 +122,10 @@ pub struct ProfileReport {
     pub static_arc_iteration_cycles: u64,
     /// Static worst case of one settle iteration (tracking only), cycles.
     pub static_settle_cycles: u64,
+    /// Static worst case of a segment's set-up from `next_seg` to the first wait (the
+    /// mailbox holding the segment), cycles: a segment change iteration is at most the
+    /// iteration bound plus this.
+    pub static_setup_cycles: u64,
     /// The budget of one output-unit increment at 500 mm/s, cycles (iterations x period).
     pub increment_budget_cycles: u64,
     /// Iterations in that increment.
@@ -141,6 +147,7 @@ pub fn run_suite(
     };
     let static_iteration_cycles = bound(static_iteration_bound(&program))?;
     let static_settle_cycles = bound(static_settle_bound(&program))?;
+    let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
     let mut results = Vec::new();
@@ -158,6 +165,7 @@ pub fn run_suite(
         static_line_iteration_cycles,
         static_arc_iteration_cycles,
         static_settle_cycles,
+        static_setup_cycles,
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
         jobs: results,
@@ -183,6 +191,13 @@ pub fn summary(r: &ProfileReport) -> String {
         .iter()
         .map(|j| j.worst_path_error_mm)
         .fold(0.0, f64::max);
+    let changes: usize = r.jobs.iter().map(|j| j.segment_changes).sum();
+    let worst_change = r
+        .jobs
+        .iter()
+        .map(|j| j.worst_segment_change_cycles)
+        .max()
+        .unwrap_or(0);
     let matched = r
         .jobs
         .iter()
@@ -193,6 +208,7 @@ pub fn summary(r: &ProfileReport) -> String {
     format!(
         "profile {}: iteration {} cycles measured, {} static bound (lines {}, arcs {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
+         segment changes (set-up at rest) {} measured over {} changes, {} static ({} + set-up {}); \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
         r.profile,
@@ -206,6 +222,11 @@ pub fn summary(r: &ProfileReport) -> String {
         worst_inc,
         r.static_iteration_cycles * r.iterations_per_increment,
         r.increment_budget_cycles,
+        worst_change,
+        changes,
+        r.static_iteration_cycles + r.static_setup_cycles,
+        r.static_iteration_cycles,
+        r.static_setup_cycles,
         worst_err,
         matched,
         r.jobs.len(),

@@ -107,6 +107,11 @@ pub const FA_CAPACITY: f64 = 4_294_967_296.0;
 /// sign invariants (the minor K never 0), and a DDA clock is at least 0.8 units from it.
 pub const ARC_MIN_RADIUS: u32 = 4;
 
+/// How far, in units, an arc's end may be off the plane through its start: an arc before it in
+/// another plane ends within a unit of its end ([`Dda::end`]), and the end rounds to the grid.
+/// The arc runs in the start's plane.
+pub const ARC_PLANE_SLACK: u32 = 2;
+
 /// The largest |coordinate| of an arc relative to its center, units (keeps F and K in range).
 pub const ARC_MAX_RADIUS: u32 = 65_000;
 
@@ -243,7 +248,8 @@ pub enum DdaError {
     /// A point lies outside the i32 range of units.
     #[error("point outside the range of positions in units")]
     OutOfRange,
-    /// The arc's end is off its plane (its normal coordinate differs from the start's).
+    /// The arc's end is off its plane (its normal coordinate differs from the start's by more
+    /// than [`ARC_PLANE_SLACK`]).
     #[error("arc end leaves the plane: normal coordinate {end} units, start {start}")]
     ArcNotInPlane {
         /// Start's normal coordinate, units.
@@ -382,7 +388,11 @@ impl Dda {
                 let [iu, iv, inormal] = axes;
                 let end = to_units(end, unit_mm)?;
                 let center = to_units(center, unit_mm)?;
-                if end[inormal] != start[inormal] {
+                // The arc runs in the plane through its start: a start a unit off the job's plane
+                // (the lattice end of an arc before, in another plane) still takes its end.
+                if (i64::from(end[inormal]) - i64::from(start[inormal])).abs()
+                    > i64::from(ARC_PLANE_SLACK)
+                {
                     return Err(DdaError::ArcNotInPlane {
                         start: start[inormal],
                         end: end[inormal],

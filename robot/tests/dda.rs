@@ -508,6 +508,20 @@ fn setup_errors() {
         err(spec(off_plane, 10.0, 1e3), 1.0, 5e4),
         DdaError::ArcNotInPlane { start: 0, end: 5 }
     ));
+    // An end within ARC_PLANE_SLACK units of the start's plane: the arc runs in the start's.
+    let near_plane = Segment::Arc {
+        plane: Plane::XY,
+        center: Vector3::new(-10.0, 0.0, 0.0),
+        end: Vector3::new(-20.0, 0.0, 2.0),
+        direction: Direction::Ccw,
+    };
+    let mut dda = Dda::new(&spec(near_plane, 10.0, 1e3), [0, 0, 0], 1.0, 5e4).unwrap();
+    let points = clock_positions(&mut dda);
+    assert!(
+        points.iter().all(|p| p[2] == 0),
+        "the arc left its start's plane"
+    );
+    assert_eq!(dda.end(), [-20, 0, 0]);
     let tiny = Segment::Arc {
         plane: Plane::XY,
         center: Vector3::new(-0.3, 0.0, 0.0),
@@ -581,4 +595,70 @@ fn job_dda_runs_segments_in_order() {
     assert!(dda.clocks() > 0);
     let after = dda.iterate();
     assert!(after.output.done && !after.output.clock);
+}
+
+/// An arc ends within a unit of its end (`Dda::end`); an arc after it in another plane, whose
+/// normal axis may be that unit off, still runs (in the plane through its start), and the job's
+/// reference moves by unit steps throughout.
+#[test]
+fn arcs_in_different_planes_chain() {
+    let mut seed = 0x2901u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((seed >> 33) as f64) / (1u64 << 31) as f64
+    };
+    for _ in 0..100 {
+        let (r1, r2) = (2.0 + 20.0 * rnd(), 2.0 + 20.0 * rnd());
+        let a = 6.28 * rnd();
+        let start = Vector3::new(500.0, 0.0, 100.0);
+        let c1 = start - Vector3::new(r1 * a.cos(), r1 * a.sin(), 0.0);
+        let b = a + 0.5 + 4.0 * rnd();
+        let p1 = c1 + Vector3::new(r1 * b.cos(), r1 * b.sin(), 0.0);
+        // The yz arc about a center above p1: its normal is x, which the xy arc's lattice end
+        // may miss by a unit.
+        let c2 = p1 + Vector3::new(0.0, 0.0, r2);
+        let p2 = c2 + Vector3::new(0.0, r2, 0.0);
+        let job = Job {
+            name: "planes".into(),
+            start,
+            orientation: nalgebra::Matrix3::identity(),
+            elbow: Default::default(),
+            segments: vec![
+                spec(
+                    Segment::Arc {
+                        plane: Plane::XY,
+                        center: c1,
+                        end: p1,
+                        direction: Direction::Ccw,
+                    },
+                    100.0,
+                    5_000.0,
+                ),
+                spec(
+                    Segment::Arc {
+                        plane: Plane::YZ,
+                        center: c2,
+                        end: p2,
+                        direction: Direction::Cw,
+                    },
+                    100.0,
+                    5_000.0,
+                ),
+            ],
+        };
+        let mut dda = JobDda::new(&job, 0.025, 25_000.0).unwrap();
+        let mut at = dda.position();
+        while !dda.iterate().output.done {
+            let p = dda.position();
+            assert!((0..3).all(|k| (p[k] - at[k]).abs() <= 1));
+            at = p;
+        }
+        let end = to_units(&p2, 0.025).unwrap();
+        assert!(
+            (0..3).all(|k| (at[k] - end[k]).abs() <= 1),
+            "{at:?} vs {end:?}"
+        );
+    }
 }

@@ -3,7 +3,7 @@
 
 use interp::harness::{
     IterationMeter, Microprogram, compare, job_words, run_words, static_arc_iteration_bound,
-    static_iteration_bound, static_line_iteration_bound, static_settle_bound,
+    static_iteration_bound, static_line_iteration_bound, static_settle_bound, static_setup_bound,
 };
 use robot::job::{Job, default_suite};
 use robot::kinematics::Geometry;
@@ -41,7 +41,8 @@ fn generated_tracking_code_is_fresh() {
     }
 }
 
-/// Runs a job on the machine with the iteration meter; returns (model run, machine run, meter).
+/// Runs a suite job on the machine with the iteration meter; returns (model run, machine run,
+/// meter, program).
 fn run(
     p: &Profile,
     name: &str,
@@ -51,11 +52,23 @@ fn run(
     IterationMeter,
     Microprogram,
 ) {
+    run_job(p, &job(name))
+}
+
+/// Runs a job on the machine with the iteration meter.
+fn run_job(
+    p: &Profile,
+    j: &Job,
+) -> (
+    robot::track::Run,
+    interp::harness::MachineRun,
+    IterationMeter,
+    Microprogram,
+) {
     let m = model(p);
     let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
-    let j = job(name);
-    let words = job_words(&j, &m, &program).expect("words");
-    let model_run = m.run(&j, Form::Fixed).expect("model");
+    let words = job_words(j, &m, &program).expect("words");
+    let model_run = m.run(j, Form::Fixed).expect("model");
     let mut meter = IterationMeter::new(&program).expect("meter");
     let limit =
         (model_run.records.len() as u64 + 100) * 4 * u64::from(p.cycles_per_iteration()) + 100_000;
@@ -146,6 +159,33 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
         "iteration bound {bound} over the {period}-cycle iteration"
     );
     assert!(bound * 10 <= 1000);
+}
+
+/// A job of several segments (the example job file: lines and arcs in two planes): every
+/// tracking iteration within the period; each segment change (the next segment's set-up at
+/// rest, in the iteration that ended the segment before) within the static bound of an
+/// iteration plus the set-up's; step for step with the model.
+#[test]
+fn segment_changes_are_measured_apart_and_bounded() {
+    let text = std::fs::read_to_string(root().join("robot/tests/data/jobs/example.toml"))
+        .expect("example job");
+    let j = Job::from_toml(&text, "example.toml").expect("parses");
+    for p in [Profile::paper(), Profile::precision()] {
+        let (model_run, machine, meter, program) = run_job(&p, &j);
+        assert_eq!(compare(&model_run, &machine), None, "{}", p.name);
+        assert_eq!(meter.segment_changes.len(), j.segments.len(), "{}", p.name);
+        let period = u64::from(p.cycles_per_iteration());
+        let tracking = meter.tracking_iterations().into_iter().max().unwrap();
+        assert!(tracking < period, "{}: {tracking} of {period}", p.name);
+        let bound = static_iteration_bound(&program).unwrap().worst_cycles
+            + static_setup_bound(&program).unwrap().worst_cycles;
+        let change = meter.worst_segment_change();
+        assert!(
+            change > tracking && change < bound,
+            "{}: {change}, bound {bound}",
+            p.name
+        );
+    }
 }
 
 /// The most cycles any 10 successive iterations take: one output-unit increment at 500 mm/s.
