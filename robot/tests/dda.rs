@@ -611,7 +611,7 @@ fn arcs_in_different_planes_chain() {
     };
     for _ in 0..100 {
         let (r1, r2) = (2.0 + 20.0 * rnd(), 2.0 + 20.0 * rnd());
-        let a = 6.28 * rnd();
+        let a = 2.0 * PI * rnd();
         let start = Vector3::new(500.0, 0.0, 100.0);
         let c1 = start - Vector3::new(r1 * a.cos(), r1 * a.sin(), 0.0);
         let b = a + 0.5 + 4.0 * rnd();
