@@ -312,10 +312,11 @@ fn self_waits(program: &Microprogram, cc: isa::microword::Condition) -> Vec<u16>
 }
 
 /// Counts, for every iteration, the cycles the machine is busy: from the word after a wait for
-/// the timer tick ([`wait_words`]) to the next such word, less the cycles spent waiting. A
-/// segment load at a segment's end counts to the iteration that ended it (and the iteration is
-/// listed in `segment_changes`); the job load before the first iteration does not count. An iteration longer than the timer period shows as such: the
-/// tick is already set when the next wait is reached.
+/// the timer tick ([`wait_words`]) to the next such word, less the cycles spent waiting. The
+/// set-up of a segment after the first takes an iteration of its own (after `seg_wait`, no
+/// tracking), listed in `segment_changes`; the job load and the first segment's set-up before
+/// the first iteration do not count. An iteration longer than the timer period shows as such:
+/// the tick is already set when the next wait is reached.
 ///
 /// It watches no cycle: the emulator stamps the entries and exits of the wait words and of the
 /// words after them (`emu::Observer::marks`) without leaving its fast path.
@@ -405,7 +406,6 @@ impl IterationMeter {
     fn push(&mut self, cycles: u64) {
         if self.changing {
             self.segment_changes.push(self.iterations.len());
-            self.changing = false;
         }
         self.iterations.push(cycles);
     }
@@ -426,12 +426,8 @@ impl emu::Observer for IterationMeter {
 
     fn mark(&mut self, e: &emu::MarkEvent) {
         use emu::MarkKind::{Enter, Leave};
-        if e.address == self.next_seg {
-            // The iteration under way loads the next segment (or ends the job); the first
-            // segment's load comes before the first iteration.
-            if e.kind == Enter && self.start.is_some() {
-                self.changing = true;
-            }
+        if e.address == self.next_seg && e.kind == Enter && self.start.is_none() {
+            // The job's first segment is set up before the first iteration.
             return;
         }
         match (self.wait[usize::from(e.address)], e.kind) {
@@ -446,6 +442,9 @@ impl emu::Observer for IterationMeter {
                 if let Some(start) = self.start {
                     self.push(e.cycle - start - self.waited);
                 }
+                // At next_seg (the word after seg_wait) an iteration of its own sets up the
+                // next segment (or ends the job).
+                self.changing = e.address == self.next_seg;
                 self.start = Some(e.cycle);
                 self.waited = 0;
             }
@@ -546,8 +545,8 @@ pub fn static_arc_iteration_bound(program: &Microprogram) -> Result<bound::Bound
 
 /// The static worst case of a segment's set-up: from `next_seg` (the mailbox holding the whole
 /// segment, as the host hands it over: every mailbox wait passes at once) to the first wait
-/// word, through the command's dispatch, the set-up and the segment's first DDA work. A segment
-/// change iteration is at most the iteration bound up to `next_seg` plus this.
+/// word, through the command's dispatch, the set-up and the segment's first DDA work. The
+/// set-up iteration (after `seg_wait`) is at most this plus the one cycle of leaving the wait.
 pub fn static_setup_bound(program: &Microprogram) -> Result<bound::Bound, String> {
     let s = &program.symbols;
     let from = program.label("next_seg").map_err(|e| e.to_string())? as u16;

@@ -22,8 +22,8 @@ pub struct JobResult {
     pub iterations: usize,
     /// Worst busy cycles of one iteration on the machine, segment changes apart.
     pub worst_iteration_cycles: u64,
-    /// Worst busy cycles of an iteration that changed segments (the tracking, the next
-    /// segment's set-up from the mailbox and its first DDA work; or the job's end).
+    /// Worst busy cycles of a segment change: the iteration of its own (no tracking) that sets
+    /// up the next segment from the mailbox and runs its first DDA work, or ends the job.
     pub worst_segment_change_cycles: u64,
     /// Segment changes (one per segment: the last one is the job's end).
     pub segment_changes: usize,
@@ -123,8 +123,8 @@ pub struct ProfileReport {
     /// Static worst case of one settle iteration (tracking only), cycles.
     pub static_settle_cycles: u64,
     /// Static worst case of a segment's set-up from `next_seg` to the first wait (the
-    /// mailbox holding the segment), cycles: a segment change iteration is at most the
-    /// iteration bound plus this.
+    /// mailbox holding the segment), cycles: a segment change's iteration is at most this plus
+    /// the cycle of leaving the wait.
     pub static_setup_cycles: u64,
     /// The budget of one output-unit increment at 500 mm/s, cycles (iterations x period).
     pub increment_budget_cycles: u64,
@@ -208,7 +208,7 @@ pub fn summary(r: &ProfileReport) -> String {
     format!(
         "profile {}: iteration {} cycles measured, {} static bound (lines {}, arcs {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
-         segment changes (set-up at rest) {} measured over {} changes, {} static ({} + set-up {}); \
+         segment changes (a period of their own, at rest) {} cycles measured over {} changes, {} static; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
         r.profile,
@@ -224,9 +224,7 @@ pub fn summary(r: &ProfileReport) -> String {
         r.increment_budget_cycles,
         worst_change,
         changes,
-        r.static_iteration_cycles + r.static_setup_cycles,
-        r.static_iteration_cycles,
-        r.static_setup_cycles,
+        r.static_setup_cycles + 1,
         worst_err,
         matched,
         r.jobs.len(),

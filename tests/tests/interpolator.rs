@@ -162,9 +162,9 @@ fn paper_profile_fits_its_budget_and_the_static_bound_covers_it() {
 }
 
 /// A job of several segments (the example job file: lines and arcs in two planes): every
-/// tracking iteration within the period; each segment change (the next segment's set-up at
-/// rest, in the iteration that ended the segment before) within the static bound of an
-/// iteration plus the set-up's; step for step with the model.
+/// tracking iteration within the period; each segment change (the next segment's set-up in a
+/// period of its own, at rest) within the set-up's static bound, itself within the period; step
+/// for step with the model.
 #[test]
 fn segment_changes_are_measured_apart_and_bounded() {
     let text = std::fs::read_to_string(root().join("robot/tests/data/jobs/example.toml"))
@@ -177,12 +177,13 @@ fn segment_changes_are_measured_apart_and_bounded() {
         let period = u64::from(p.cycles_per_iteration());
         let tracking = meter.tracking_iterations().into_iter().max().unwrap();
         assert!(tracking < period, "{}: {tracking} of {period}", p.name);
-        let bound = static_iteration_bound(&program).unwrap().worst_cycles
-            + static_setup_bound(&program).unwrap().worst_cycles;
+        // The set-up bound counts from next_seg; the iteration from leaving seg_wait.
+        let bound = static_setup_bound(&program).unwrap().worst_cycles + 1;
         let change = meter.worst_segment_change();
+        assert!(change < bound, "{}: {change}, bound {bound}", p.name);
         assert!(
-            change > tracking && change < bound,
-            "{}: {change}, bound {bound}",
+            bound <= period,
+            "{}: set-up bound {bound} of {period}",
             p.name
         );
     }
