@@ -190,7 +190,8 @@ pub(crate) fn compile(
         }
         words.push(op);
         exit = word_exit;
-        // A strobe ends the block: the fast stretch returns after it, so the host sees it.
+        // A strobe ends the block: the fast loop hands its event to the host after the block,
+        // and the words after it see the counters it moved (the angle sums, the conditions).
         let strobes = op.stb == isa::microword::Strobe::STEP;
         match exit {
             Exit::Static(next) if !alone && !strobes && words.len() < MAX_BLOCK => address = next,

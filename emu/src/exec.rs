@@ -78,10 +78,24 @@ pub(crate) struct Op {
     pub ts: Sign,
     pub tc: Quarter,
     pub tk: u8,
+    /// The index adder's constant part for this word's lookup (see `fast::table_index`): a
+    /// quarter turn for `tc=COS`, plus three turns when Q is subtracted (`ts=MINUS`), which
+    /// keeps the sum from going negative.
+    pub index_offset: u32,
+    /// All ones when Q is subtracted (`ts=MINUS`), else 0: `(q ^ m) - m` is then `-q`.
+    pub index_negate: u32,
     pub stj: Joint,
     pub stm: StepMode,
     pub lev: Lever,
     pub stb: Strobe,
+    /// The step former's joint (0-based) for the fast loop, when the word clocks its latches.
+    pub step_joint: u8,
+    /// The error latch's next value by `n | z << 1` (this cycle's F sign and zero), or
+    /// [`STEP_KEEP`] where it holds: `StepFormer::clock`'s `stm` in a table.
+    pub step_err: [i8; 4],
+    /// The lever latch's next value (1 negative, 0 positive) by `n | cond << 1` (F's sign and
+    /// the condition multiplexer's output), or [`STEP_KEEP`] where it holds: its `lev`.
+    pub step_lever: [i8; 4],
     /// How the fast loop evaluates the condition: [`COND_ALWAYS`], [`COND_STATUS`] or
     /// [`COND_LIVE`].
     pub cond_mode: u8,
@@ -99,6 +113,38 @@ pub(crate) struct Op {
     pub address: u16,
     /// How the fast loop goes on after this word when it ends a block (see `block`).
     pub exit: crate::block::Exit,
+}
+
+/// `Op::step_err`, `Op::step_lever`: the latch holds.
+pub(crate) const STEP_KEEP: i8 = 2;
+
+/// `Op::step_err` and `Op::step_lever` for a word's `stm` and `lev`, as `StepFormer::clock`
+/// sets the latches.
+fn step_tables(stm: StepMode, lev: Lever) -> ([i8; 4], [i8; 4]) {
+    let mut err = [STEP_KEEP; 4];
+    let mut lever = [STEP_KEEP; 4];
+    for i in 0..4 {
+        let (n, z) = (i & 1 != 0, i & 2 != 0);
+        err[i] = match stm {
+            StepMode::NONE => STEP_KEEP,
+            StepMode::ERR if z => 0,
+            StepMode::ERR if n => -1,
+            StepMode::ERR => 1,
+            StepMode::EHI => i8::from(!n && !z),
+            StepMode::ELO if n => -1,
+            StepMode::ELO => STEP_KEEP,
+        };
+        // For the lever, bit 1 is the condition.
+        let cond = z;
+        lever[i] = match lev {
+            Lever::NONE => STEP_KEEP,
+            Lever::FSIGN => i8::from(n),
+            Lever::COND => i8::from(cond),
+            Lever::POS => 0,
+            Lever::NEG => 1,
+        };
+    }
+    (err, lever)
 }
 
 /// The condition is ALWAYS (/CCEN high).
@@ -174,13 +220,14 @@ pub(crate) fn pack_action(y: YSource, stack: StackOp, register: RegisterOp) -> u
 impl Op {
     /// The form of an unprogrammed address: every block idle, fetching it is a fault.
     pub fn unprogrammed() -> Op {
-        let mut op = Op::compile(&Decoded::DEFAULT, u32::MAX, 0);
+        let mut op = Op::compile(&Decoded::DEFAULT, u32::MAX, 0, 4);
         op.touches = touch::UNPROGRAMMED;
         op
     }
 
-    /// Pre-decodes one word for a datapath of `mask` and a board with this vector.
-    pub fn compile(d: &Decoded, mask: u32, vector: u16) -> Op {
+    /// Pre-decodes one word for a datapath of `mask`, a board with this vector and `turn` counts
+    /// per turn.
+    pub fn compile(d: &Decoded, mask: u32, vector: u16, turn: u32) -> Op {
         use touch::*;
         let d_const = match d.dsrc {
             DSource::IMM => d.imm as i16 as i32 as u32,
@@ -270,6 +317,7 @@ impl Op {
             *slot = pack_action(action.y, action.stack, action.register);
         }
         let flags_needed = touches & (STATUS | STEP_FORMER | SHIFT_SIGN) != 0;
+        let (step_err, step_lever) = step_tables(d.stm, d.lev);
         let ctl = AluControl::new(d.src, d.alu, d.dst, d.a, d.b);
         let wide = mask == u32::MAX;
         Op {
@@ -303,10 +351,16 @@ impl Op {
             ts: d.ts,
             tc: d.tc,
             tk: d.tk,
+            index_offset: if d.tc == Quarter::COS { turn / 4 } else { 0 }
+                + if d.ts == Sign::MINUS { 3 * turn } else { 0 },
+            index_negate: if d.ts == Sign::MINUS { u32::MAX } else { 0 },
             stj: d.stj,
             stm: d.stm,
             lev: d.lev,
             stb: d.stb,
+            step_joint: isa::machine::joint_index(d.stj).map_or(0, |j| j as u8),
+            step_err,
+            step_lever,
             address: 0,
             exit: crate::block::Exit::Sequencer,
         }

@@ -6,18 +6,23 @@
 //! from a truth table that `isa::machine::condition` filled at load, the Am2910 from the Table I
 //! actions that `Instruction::action` gave at load, with the sequencer's registers held in locals
 //! for the stretch. It runs whole blocks (`block`) where it can, a word at a time where it
-//! cannot, and clocks the table pipeline through its own ring (`pipe`), written back into the
-//! table unit when the stretch ends. It must agree exactly with the full step and the reference
-//! model: the tests run all three on random programs (and on straight-line programs that make
-//! long blocks) and compare the state cycle by cycle.
+//! cannot, and clocks the table pipeline through its own ring (`pipe`; a single-stage pipeline,
+//! the default latency of 2, in a local), written back into the table unit when the stretch
+//! ends. Table indexes come from the index adder's angle sums, formed once per stretch and again
+//! after each strobe that steps a joint, and one reduction modulo the turn (`table_index`). It
+//! must agree exactly with the full step and the reference model: the tests run all three on
+//! random programs (and on straight-line programs that make long blocks) and compare the state
+//! cycle by cycle.
 //!
 //! Invariants the caller keeps for a stretch of fast cycles: no word in it is `SLOW` (so the
 //! mailbox, the limits, the K registers and the stop request do not change). The loop itself
 //! keeps the rest: the timer's tick edges end segments of the stretch (the `TICK` input sets
-//! there), `ydst=TACK` clears it, and a step strobe (`stb=STEP`, which moves the angle counters)
-//! ends the stretch after its edge and leaves its event for the run to hand to the host, so the
-//! angle conditions and the cached lookups are never used stale. Scratchpad reads and writes
-//! (`dsrc=SCR`, `ydst=SCR`) run here.
+//! there), `ydst=TACK` clears it, and a step strobe (`stb=STEP`) ends its block: the angle
+//! counters count, the angle sums and the angle conditions follow them, and the host's
+//! `Host::step` gets the event right after the edge (the mark events recorded up to that edge
+//! go to the observer first, as the run hands them over around a full step). A pause asked
+//! there ends the stretch after that edge; otherwise the stretch goes on. Scratchpad reads and
+//! writes (`dsrc=SCR`, `ydst=SCR`) run here.
 //!
 //! Two things ride on the block dispatch: the mark stamps (`mark`: a marked word is a block of
 //! its own, the test is one comparison), and the idle fast-forward (`block::idles`): once an idle
@@ -26,18 +31,19 @@
 
 use crate::block::{self, Exit, extra};
 use crate::exec::{
-    COND_ALWAYS, COND_STATUS, Op, REG_DEC, REG_LOAD, SR_N, SR_Z, ST_CLEAR, ST_POP, ST_PUSH, Y_D,
-    Y_F, Y_PC, Y_R, pack_status, touch, unpack_status,
+    COND_ALWAYS, COND_STATUS, Op, REG_DEC, REG_LOAD, SR_N, SR_Z, ST_CLEAR, ST_POP, ST_PUSH,
+    STEP_KEEP, Y_D, Y_F, Y_PC, Y_R, pack_status, touch, unpack_status,
 };
-use crate::host::StepEvent;
+use crate::host::{Flow, Host, StepEvent};
 use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
 use crate::mark;
+use crate::observe::Observer;
 use crate::pipe::{self, Pipe, Stage};
 use crate::step::count_steps;
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
 use isa::machine::{
-    AngleUnit, Scratchpad, StatusRegister, StepFormer, TableUnit, condition, joint_index,
+    AngleUnit, JOINTS, KREGS, Scratchpad, StatusRegister, StepFormer, condition, joint_index,
 };
 use isa::microword::{Condition, DSource, MICROSTORE_WORDS, Polarity, Strobe, YDest};
 
@@ -47,6 +53,8 @@ pub(crate) enum FastExit {
     Done,
     /// A machine fault at the last edge.
     Fault(Fault),
+    /// The host asked for a pause at a strobe (the run stops after that edge).
+    Paused,
 }
 
 /// The live condition inputs as a bit per condition code.
@@ -64,7 +72,19 @@ fn live_bits(live: &isa::machine::LiveConditions) -> u16 {
 /// Am2910 and status registers held in locals for the stretch.
 struct Core<'m> {
     alu: &'m mut FastAlu,
-    table: &'m mut TableUnit,
+    /// The table sockets (`TableUnit::tables`), for the faults of failed reads.
+    tables: &'m [Vec<i32>],
+    /// The same by table number: `sockets[tab]` is table `tab`'s words (empty for an empty
+    /// socket and for 0), so a read is one slice access.
+    sockets: [&'m [i32]; 16],
+    /// `TableUnit::data` for the stretch.
+    data: u32,
+    /// The index adder's angle sources by `AngleSel` code, unreduced (each below `3n`): 0, the
+    /// six counters, theta2 + theta3, theta3 + theta4, theta2 + theta3 + theta4. Refreshed when
+    /// a strobe moves the counters.
+    sums: [u32; 16],
+    /// Counts per turn, and the constants of `table_index`'s reduction modulo it.
+    modulus: Modulus,
     /// `Machine::table_busy` for the stretch.
     table_busy: u32,
     /// `Machine::table_clean_from` for the stretch.
@@ -74,11 +94,16 @@ struct Core<'m> {
     /// The fault register holds motion (a strobe steps no joint); it changes only in full steps.
     hold: bool,
     scratch: &'m mut Scratchpad,
-    index_cache: &'m mut [(u32, Stage)],
     pipe: &'m mut Pipe,
-    generation: u32,
+    /// The pipeline has one stage (`Pipe::is_single`): `sole` is it, and `pipe` waits.
+    single: bool,
+    sole: Stage,
+    /// A strobe has moved the counters in this stretch.
+    moved: bool,
     mask: u32,
     latency: u32,
+    /// `latency - 1`: the clocks a lookup keeps the pipeline busy.
+    busy_after_lookup: u32,
     live: u16,
     upc: u16,
     reg: u16,
@@ -93,97 +118,172 @@ impl Core<'_> {
     /// live inputs.
     #[inline(always)]
     fn pass(&self, op: &Op) -> bool {
+        self.pass_with(op, self.sr)
+    }
+
+    /// The same with the status register `sr`.
+    #[inline(always)]
+    fn pass_with(&self, op: &Op, sr: u8) -> bool {
         match op.cond_mode {
             COND_ALWAYS => true,
-            COND_STATUS => (op.cond_table >> self.sr) & 1 != 0,
+            COND_STATUS => (op.cond_table >> sr) & 1 != 0,
             _ => ((self.live >> op.cc as u16) & 1 != 0) == op.live_pass,
         }
     }
 
-    /// Everything of one word but the Am2910: the D bus, the Am2901, the status register, the
-    /// scratchpad, the table unit and the step former (with `pass`, the condition's result,
-    /// which the caller takes before the edge; only the step former reads it). Returns a table
-    /// fault at this edge, if any.
+    /// Everything of one word but the Am2910's next address: the D bus, the Am2901, the status
+    /// register, the scratchpad, the table unit, the step former and, for a word of a block,
+    /// the Am2910 register's static action ([`extra`]). Returns a table fault at this edge, if
+    /// any.
+    ///
+    /// The common word of a computation reads the data register or a constant, loads the
+    /// status or not and starts a lookup or not: those are tested one by one, and everything
+    /// else a word can do (a scratchpad write, the step former, `ydst=TACK`, a register action)
+    /// behind one test.
     #[inline(always)]
-    fn datapath(&mut self, op: &Op, address: u16, cycle: u64, pass: bool) -> Option<Fault> {
+    fn datapath(&mut self, op: &Op, cycle: u64) -> Option<Fault> {
         let mask = self.mask;
+        let sr_before = self.sr;
         let d = if op.touches & touch::D_BLOCK == 0 {
             op.d_const
+        } else if op.dsrc == DSource::TAB {
+            self.data & mask
         } else {
-            match op.dsrc {
-                DSource::TAB => self.table.data & mask,
-                DSource::ANG => joint_index(op.stj).map_or(0, |j| self.angles.counters[j]) & mask,
-                DSource::STEPS => self.steps.latch_word() & mask,
-                DSource::SCR => self.scratch.read(op.imm) & mask,
-                _ => op.d_const,
-            }
+            self.d_block(op)
         };
         let result = (op.kernel)(self.alu, op, d, self.sr);
-        let y_bus = result as u32;
         let flags = (result >> 32) as u8;
-        if op.touches & touch::SCRATCH_WRITE != 0 {
-            self.scratch.write(op.imm, y_bus);
-        }
         if op.touches & touch::STATUS != 0 {
             self.sr = flags;
         }
         let mut fault = None;
         if op.touches & touch::TABLE != 0 {
-            let slot = &mut self.index_cache[usize::from(address) & (MICROSTORE_WORDS - 1)];
-            let stage = if slot.0 == self.generation {
-                slot.1
-            } else {
-                let index = table_index(self.angles, op);
-                let stage = Stage::lookup(&self.table.tables, op.tab, index);
-                *slot = (self.generation, stage);
-                stage
+            let index = table_index(&self.sums, &self.angles.k, &self.modulus, op);
+            debug_assert_eq!(
+                index,
+                self.angles.index(op.tp, op.tq, op.ts, op.tk, op.tc),
+                "the index adder"
+            );
+            let stage = match self.sockets[usize::from(op.tab & 15)].get(index as usize) {
+                Some(&word) => Stage::read(op.tab, index, word as u32),
+                // An empty socket: the stage that faults when it reaches the data register.
+                None => self.bad_stage(op.tab, index, cycle),
             };
-            if stage.bad() {
-                self.table_clean_from = cycle + u64::from(self.latency);
-            }
-            let bad = self.pipe.clock(&mut self.table.data, Some(stage));
-            self.table_busy = self.latency - 1;
+            let bad = self.clock_table(Some(stage));
+            self.table_busy = self.busy_after_lookup;
             if let Some(b) = bad {
-                fault = Some(table_fault(self.table, b));
+                fault = Some(table_fault(self.tables, b));
             }
         } else if self.table_busy != 0 {
             self.table_busy -= 1;
-            if let Some(b) = self.pipe.clock(&mut self.table.data, None) {
-                fault = Some(table_fault(self.table, b));
+            if let Some(b) = self.clock_table(None) {
+                fault = Some(table_fault(self.tables, b));
             }
         }
+        if op.touches & RARE_MASK != 0 {
+            self.rare(op, result as u32, flags, sr_before);
+        }
+        fault
+    }
+
+    /// The table unit's edge (`Pipe::clock`), with a single stage in `sole`.
+    #[inline(always)]
+    fn clock_table(&mut self, issue: Option<Stage>) -> Option<Stage> {
+        if self.single {
+            let oldest = self.sole;
+            if let Some(stage) = issue {
+                self.sole = stage;
+            }
+            oldest.load(&mut self.data)
+        } else {
+            self.pipe.clock(&mut self.data, issue)
+        }
+    }
+
+    /// D from the angle counters, the step latch or the scratchpad.
+    #[inline(never)]
+    fn d_block(&self, op: &Op) -> u32 {
+        let d = match op.dsrc {
+            DSource::TAB => self.data,
+            DSource::ANG => joint_index(op.stj).map_or(0, |j| self.angles.counters[j]),
+            DSource::STEPS => self.steps.latch_word(),
+            DSource::SCR => self.scratch.read(op.imm),
+            _ => op.d_const,
+        };
+        d & self.mask
+    }
+
+    /// A lookup of an empty socket: the stage faults when it reaches the data register, and no
+    /// block is entered whole until it has left the pipeline.
+    #[cold]
+    #[inline(never)]
+    fn bad_stage(&mut self, tab: u8, index: u32, cycle: u64) -> Stage {
+        self.table_clean_from = cycle + u64::from(self.latency);
+        Stage::lookup(self.tables, tab, index)
+    }
+
+    /// The scratchpad write, the step former's latches (from the condition on `sr`, the
+    /// status register before the edge), the timer acknowledge and the register action of a
+    /// word, from its Y and flags.
+    #[inline(never)]
+    fn rare(&mut self, op: &Op, y: u32, flags: u8, sr: u8) {
+        if op.touches & touch::SCRATCH_WRITE != 0 {
+            self.scratch.write(op.imm, y);
+        }
         if op.touches & touch::STEP_FORMER != 0 {
-            self.steps.clock(
+            let cond = op.cond_mode != COND_ALWAYS && self.pass_with(op, sr);
+            #[cfg(debug_assertions)]
+            let mut expected = *self.steps;
+            #[cfg(debug_assertions)]
+            expected.clock(
                 op.stj,
                 op.stm,
                 op.lev,
                 flags & SR_N != 0,
                 flags & SR_Z != 0,
-                pass && op.cond_mode != COND_ALWAYS,
+                cond,
             );
+            // `StepFormer::clock` from the word's tables (`exec::step_tables`).
+            let j = usize::from(op.step_joint);
+            let n = usize::from(flags & SR_N != 0);
+            let err = op.step_err[n | usize::from(flags & SR_Z != 0) << 1];
+            if err != STEP_KEEP {
+                self.steps.err[j] = err;
+            }
+            let lever = op.step_lever[n | usize::from(cond) << 1];
+            if lever != STEP_KEEP {
+                self.steps.lever_neg[j] = lever != 0;
+            }
+            #[cfg(debug_assertions)]
+            debug_assert_eq!(*self.steps, expected, "the step former");
         }
         if op.touches & touch::BOARD != 0 && op.ydst == YDest::TACK {
             // The tick flip-flop clears (a tick at this edge wins: it is set after the word).
             self.live &= !TICK_BIT;
         }
-        fault
+        self.sequence_static(op);
     }
 
     /// The step strobe of the word executing in `cycle`, after its step former latches have
-    /// clocked: the step latch loads, the angle counters count (the caller ends the stretch, so
-    /// no cached index or live input is used after it).
-    #[cold]
+    /// clocked: the step latch loads, the angle counters count. When a joint stepped, the
+    /// index adder's sums and the angle conditions follow the counters (the strobe ends its
+    /// block, so the next word is the first to see them).
     #[inline(never)]
     fn strobe(&mut self, cycle: u64) -> StepEvent {
         let steps = self.steps.strobe(self.hold);
-        count_steps(self.angles, &steps);
+        if steps != [0; JOINTS] {
+            count_steps(self.angles, &steps);
+            self.sums = angle_sums(&self.angles.counters);
+            self.moved = true;
+            self.live = (self.live & !ANGLE_BITS) | angle_bits(self.angles);
+        }
         StepEvent { cycle, steps }
     }
 
     /// A word of a block: only its kernel and status load when it has nothing else to do and
     /// the table pipeline is settled, else the whole datapath.
     #[inline(always)]
-    fn block_word(&mut self, op: &Op, cycle: u64, pass: bool) -> Option<Fault> {
+    fn block_word(&mut self, op: &Op, cycle: u64) -> Option<Fault> {
         if op.touches & extra::PLAIN_MASK == 0 && self.table_busy == 0 {
             let result = (op.kernel)(self.alu, op, op.d_const, self.sr);
             if op.touches & touch::STATUS != 0 {
@@ -191,7 +291,7 @@ impl Core<'_> {
             }
             None
         } else {
-            self.datapath(op, op.address, cycle, pass)
+            self.datapath(op, cycle)
         }
     }
 
@@ -199,10 +299,12 @@ impl Core<'_> {
     /// register action is left.
     #[inline(always)]
     fn sequence_static(&mut self, op: &Op) {
-        if op.touches & extra::REG_LOAD != 0 {
-            self.reg = op.seq_d;
-        } else if op.touches & extra::REG_DEC != 0 {
-            self.reg = self.reg.wrapping_sub(1) & ADDRESS_MASK;
+        if op.touches & (extra::REG_LOAD | extra::REG_DEC) != 0 {
+            self.reg = if op.touches & extra::REG_LOAD != 0 {
+                op.seq_d
+            } else {
+                self.reg.wrapping_sub(1) & ADDRESS_MASK
+            };
         }
     }
 
@@ -263,39 +365,86 @@ impl Core<'_> {
     }
 }
 
-/// `AngleUnit::index` without its divisions: the counters and K registers are counts in
-/// `0..n` (every writer wraps them), so each sum of two is below `2n` and one subtraction
-/// reduces it. A strobe moves the counters every iteration, so the lookups after it miss the
-/// index cache and take this path.
-#[inline]
-fn table_index(angles: &AngleUnit, op: &Op) -> u32 {
-    use isa::microword::{AngleSel, Quarter, Sign};
-    let n = angles.n;
-    let reduce = |v: u32| if v >= n { v - n } else { v };
-    let c = &angles.counters;
-    let angle = |sel: AngleSel| match sel {
-        AngleSel::ZERO => 0,
-        AngleSel::T1 => c[0],
-        AngleSel::T2 => c[1],
-        AngleSel::T3 => c[2],
-        AngleSel::T4 => c[3],
-        AngleSel::T5 => c[4],
-        AngleSel::T6 => c[5],
-        AngleSel::T23 => reduce(c[1] + c[2]),
-        AngleSel::T34 => reduce(c[2] + c[3]),
-        AngleSel::T234 => reduce(reduce(c[1] + c[2]) + c[3]),
-    };
-    debug_assert!(c.iter().chain(&angles.k).all(|&v| v < n));
-    let q = angle(op.tq);
-    let q = if op.ts == Sign::MINUS {
-        reduce(n - q)
-    } else {
-        q
-    };
-    let k = angles.k[usize::from(op.tk) & (angles.k.len() - 1)];
-    let off = if op.tc == Quarter::COS { n / 4 } else { 0 };
-    reduce(reduce(reduce(angle(op.tp) + q) + k) + off)
+/// Reduction modulo the counts per turn without a division: a mask for a power of two, else
+/// Lemire's remainder by multiplication (`M = ceil(2^64 / n)`, `v mod n = ((M v mod 2^64) n) >>
+/// 64`), which is exact for every 32-bit `v` and every `n` above 1.
+#[derive(Clone, Copy, Debug)]
+struct Modulus {
+    n: u32,
+    /// `n - 1` when `n` is a power of two, else 0.
+    mask: u32,
+    /// `ceil(2^64 / n)`.
+    magic: u64,
 }
+
+impl Modulus {
+    fn new(n: u32) -> Modulus {
+        debug_assert!(n >= 4);
+        Modulus {
+            n,
+            mask: if n.is_power_of_two() { n - 1 } else { 0 },
+            magic: (u64::MAX / u64::from(n)).wrapping_add(1),
+        }
+    }
+
+    /// `v mod n`.
+    #[inline(always)]
+    fn reduce(&self, v: u32) -> u32 {
+        if self.mask != 0 {
+            v & self.mask
+        } else {
+            let low = self.magic.wrapping_mul(u64::from(v));
+            ((u128::from(low) * u128::from(self.n)) >> 64) as u32
+        }
+    }
+}
+
+/// `Core::sums` for these counters (each in `0..n`: every writer wraps them).
+fn angle_sums(c: &[u32; JOINTS]) -> [u32; 16] {
+    use isa::microword::AngleSel;
+    let mut sums = [0; 16];
+    sums[AngleSel::T1 as usize..=AngleSel::T6 as usize].copy_from_slice(c);
+    sums[AngleSel::T23 as usize] = c[1] + c[2];
+    sums[AngleSel::T34 as usize] = c[2] + c[3];
+    sums[AngleSel::T234 as usize] = c[1] + c[2] + c[3];
+    sums
+}
+
+/// `AngleUnit::index` without its divisions or a jump on the angle sources: `P + s Q + K +
+/// quarter` from the unreduced sums, with `-Q` as `3n - Q` (the same modulo `n`, and not
+/// negative: `Op::index_offset` holds the `3n` and the quarter turn), is below `8n` (2^23 at
+/// most), and one reduction takes it modulo `n`. A strobe that steps a joint moves the counters
+/// under every lookup, so this runs for every lookup.
+#[inline(always)]
+fn table_index(sums: &[u32; 16], k: &[u32; KREGS], m: &Modulus, op: &Op) -> u32 {
+    let p = sums[op.tp as usize & 15];
+    let q = (sums[op.tq as usize & 15] ^ op.index_negate).wrapping_sub(op.index_negate);
+    let k = k[usize::from(op.tk) & (KREGS - 1)];
+    m.reduce(
+        p.wrapping_add(q)
+            .wrapping_add(k)
+            .wrapping_add(op.index_offset),
+    )
+}
+
+/// The live bits of the angle unit's comparators.
+const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
+    | 1 << Condition::S1NEG as u16
+    | 1 << Condition::C1NEG as u16
+    | 1 << Condition::LIMIT as u16;
+
+/// The angle unit's comparators as live bits (`live_bits` of its part of the live inputs).
+fn angle_bits(angles: &AngleUnit) -> u16 {
+    let (t1xy, s1neg, c1neg, limit) = angles.conditions();
+    u16::from(t1xy) << Condition::T1XY as u16
+        | u16::from(s1neg) << Condition::S1NEG as u16
+        | u16::from(c1neg) << Condition::C1NEG as u16
+        | u16::from(limit) << Condition::LIMIT as u16
+}
+
+/// The flags of what `Core::rare` does.
+const RARE_MASK: u16 =
+    touch::SCRATCH_WRITE | touch::STEP_FORMER | touch::BOARD | extra::REG_LOAD | extra::REG_DEC;
 
 /// The `TICK` condition's bit in the live bits.
 const TICK_BIT: u16 = 1 << Condition::TICK as u16;
@@ -308,8 +457,8 @@ fn strobes(op: &Op) -> bool {
 
 /// The fault of a lookup whose read fails.
 #[cold]
-fn table_fault(table: &TableUnit, stage: Stage) -> Fault {
-    match pipe::read(&table.tables, stage.tab(), stage.index()) {
+fn table_fault(tables: &[Vec<i32>], stage: Stage) -> Fault {
+    match pipe::read(tables, stage.tab(), stage.index()) {
         Err(e) => Fault::table(e),
         // A stage is bad only where the read fails.
         Ok(_) => unreachable!("a bad stage reads"),
@@ -338,11 +487,20 @@ fn sequencer_fault(ev: Events, address: u16) -> Fault {
 }
 
 impl Machine {
-    /// Runs at most `budget` fast cycles; stops before a word the fast loop cannot run, and
-    /// after a strobe (left in `fast_strobe` for the run to hand to the host). The timer ticks
-    /// inside: a stretch runs in segments that end at its tick edges, where the `TICK` input
-    /// sets.
-    pub(crate) fn run_fast(&mut self, budget: u64) -> FastExit {
+    /// Runs at most `budget` fast cycles; stops before a word the fast loop cannot run, at a
+    /// fault, and after a strobe at which the host pauses. The timer ticks inside: a stretch
+    /// runs in segments that end at its tick edges, where the `TICK` input sets.
+    ///
+    /// A strobe calls the host right after its edge, as the full step's run does: the mark
+    /// events recorded so far go to `observer` first (the run hands them over before the
+    /// strobe there too), then `host.step` gets the event; a pause stops the stretch after that
+    /// edge, and a fault at the same edge still comes after the event.
+    pub(crate) fn run_fast<H: Host + ?Sized, O: Observer + ?Sized>(
+        &mut self,
+        budget: u64,
+        host: &mut H,
+        observer: &mut O,
+    ) -> FastExit {
         if self.live_dirty {
             self.live = self.live_conditions();
             self.live_bits = live_bits(&self.live);
@@ -370,7 +528,6 @@ impl Machine {
         let mut block_ops = core::mem::take(&mut self.block_ops);
         let mut block_of = core::mem::take(&mut self.block_of);
         let Machine {
-            index_cache,
             pipe,
             ops,
             alu,
@@ -389,20 +546,33 @@ impl Machine {
         // Consecutive executions of an idle word that looped on itself (see `block::idles`).
         let mut idle_loops = 0u32;
         let mut inside = marks.inside;
+        // The loop clocks the ring, not the table unit: `sync` brings that up to date at the end.
+        pipe.touch();
+        let tables = &table.tables;
+        let mut sockets: [&[i32]; 16] = [&[]; 16];
+        for (socket, words) in sockets[1..].iter_mut().zip(tables) {
+            *socket = words;
+        }
         let mut core = Core {
             alu,
-            table,
+            tables,
+            sockets,
+            data: table.data,
+            sums: angle_sums(&angles.counters),
+            modulus: Modulus::new(angles.n),
             table_busy: *table_busy,
             table_clean_from: *table_clean_from,
             angles,
             steps,
             hold: *fault_register != 0,
             scratch,
-            index_cache,
+            single: pipe.is_single(),
+            sole: pipe.sole(),
             pipe,
-            generation: self.angle_generation,
+            moved: false,
             mask: self.mask,
             latency: self.config.table_latency,
+            busy_after_lookup: self.config.table_latency - 1,
             live: self.live_bits,
             upc: self.seq.upc(),
             reg: self.seq.register(),
@@ -416,7 +586,7 @@ impl Machine {
                 let a = usize::from(pc) & (MICROSTORE_WORDS - 1);
                 let mut entry = block_of[a];
                 if entry == NO_BLOCK {
-                    let tables = &core.table.tables;
+                    let tables = core.tables;
                     entry = match block::compile(ops, pc, |tab| {
                         tables
                             .get(usize::from(tab).wrapping_sub(1))
@@ -449,23 +619,21 @@ impl Machine {
                                 core.sr = (result >> 32) as u8;
                             }
                         } else {
-                            let pass = op.touches & touch::STEP_FORMER != 0 && core.pass(op);
                             // No table fault inside a block (see `block`).
-                            let _ = core.datapath(op, op.address, cycle, pass);
-                            core.sequence_static(op);
+                            let _ = core.datapath(op, cycle);
                         }
                         cycle += 1;
                     }
                     let address = last.address;
                     let pass = core.pass(last);
-                    let fault = core.block_word(last, cycle, pass);
+                    let fault = core.block_word(last, cycle);
                     if strobes(last) {
                         strobe = Some(core.strobe(cycle));
                     }
                     cycle += 1;
                     match last.exit {
                         Exit::Static(next) => {
-                            core.sequence_static(last);
+                            // The register action ran with the word (`datapath`).
                             core.upc = (next + 1) & ADDRESS_MASK;
                             pc = next;
                         }
@@ -506,9 +674,13 @@ impl Machine {
                         stopped = true;
                         break;
                     }
-                    if strobe.is_some() {
-                        stopped = true;
-                        break;
+                    if let Some(event) = strobe.take() {
+                        idle_loops = 0;
+                        if deliver(&mut marks.events, observer, host, &event) == Flow::Pause {
+                            exit = FastExit::Paused;
+                            stopped = true;
+                            break;
+                        }
                     }
                     if last.touches & extra::IDLE != 0 {
                         if pc == address {
@@ -534,7 +706,7 @@ impl Machine {
                         mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
                     }
                     let pass = core.pass(op);
-                    let fault = core.datapath(op, pc, cycle, pass);
+                    let fault = core.datapath(op, cycle);
                     if strobes(op) {
                         strobe = Some(core.strobe(cycle));
                     }
@@ -552,9 +724,16 @@ impl Machine {
                             exit = FastExit::Fault(sequencer_fault(ev, address));
                         }
                     }
-                    if !matches!(exit, FastExit::Done) || strobe.is_some() {
+                    if !matches!(exit, FastExit::Done) {
                         stopped = true;
                         break;
+                    }
+                    if let Some(event) = strobe.take() {
+                        if deliver(&mut marks.events, observer, host, &event) == Flow::Pause {
+                            exit = FastExit::Paused;
+                            stopped = true;
+                            break;
+                        }
                     }
                 }
             }
@@ -571,6 +750,11 @@ impl Machine {
                 break;
             }
         }
+        // A strobe at the edge of a fault: the host sees it before the fault, as from the full
+        // step (the fault wins over a pause).
+        if let Some(event) = strobe.take() {
+            let _ = deliver(&mut marks.events, observer, host, &event);
+        }
         marks.inside = inside;
         let Core {
             upc,
@@ -581,10 +765,18 @@ impl Machine {
             live,
             table_busy: busy,
             table_clean_from: clean_from,
+            data,
+            moved,
+            single,
+            sole,
             ..
         } = core;
+        if single {
+            self.pipe.set_sole(sole);
+        }
         *table_busy = busy;
         *table_clean_from = clean_from;
+        self.table.data = data;
         self.block_ops = block_ops;
         self.block_of = block_of;
         self.pipe.sync(&mut self.table);
@@ -603,14 +795,28 @@ impl Machine {
         self.timer.tick = tick;
         self.live.tick = tick;
         self.live_bits = live;
-        if strobe.is_some() {
-            // The counters moved: the cached lookups and the angle conditions are stale.
-            self.angles_changed();
+        if moved {
+            // Strobes moved the counters: `live` has stale angle conditions (`live_bits` has
+            // followed them).
             self.live_dirty = true;
         }
-        self.fast_strobe = strobe;
         exit
     }
+}
+
+/// Hands a strobe to the host after the mark events recorded up to its edge, as the run does
+/// after a full step. Returns the host's answer.
+#[inline(never)]
+fn deliver<H: Host + ?Sized, O: Observer + ?Sized>(
+    events: &mut Vec<crate::mark::MarkEvent>,
+    observer: &mut O,
+    host: &mut H,
+    event: &StepEvent,
+) -> Flow {
+    for e in events.drain(..) {
+        observer.mark(&e);
+    }
+    host.step(event)
 }
 
 /// Counts the Am2910's data sheet events.

@@ -261,13 +261,8 @@ pub struct Machine {
     /// `live` as a bit per condition code, for the fast loop.
     pub(crate) live_bits: u16,
     pub(crate) live_dirty: bool,
-    /// Per address, the table lookup its word computed (index and PROM word) and the
-    /// `angle_generation` it is good for: the counters and K registers change only in full
-    /// steps, which move the generation on, and so does plugging in a table.
-    pub(crate) index_cache: Box<[(u32, crate::pipe::Stage)]>,
     /// The table pipeline's stages as the fast loop runs them (see `pipe`).
     pub(crate) pipe: crate::pipe::Pipe,
-    pub(crate) angle_generation: u32,
     /// Per address, the fast loop's block there: where its words start in `block_ops` and how
     /// many there are (packed, see `fast`), [`NO_BLOCK`] when not compiled yet, [`NOT_A_BLOCK`]
     /// when the word cannot start one.
@@ -279,8 +274,6 @@ pub struct Machine {
     pub(crate) table_clean_from: u64,
     /// The observer's marked addresses and their events (see `mark`).
     pub(crate) marks: crate::mark::MarkState,
-    /// The strobe the last fast stretch ended with, for the run to hand to the host.
-    pub(crate) fast_strobe: Option<crate::host::StepEvent>,
 }
 
 /// `Machine::block_of`: not compiled yet.
@@ -299,7 +292,7 @@ impl Machine {
         let mask = width.mask();
         let ops: Box<[Op]> = (0..MICROSTORE_WORDS)
             .map(|a| match program.word(a as u16) {
-                Some(d) => Op::compile(d, mask, config.vector),
+                Some(d) => Op::compile(d, mask, config.vector, config.counts_per_turn),
                 None => Op::unprogrammed(),
             })
             .collect();
@@ -336,15 +329,11 @@ impl Machine {
             live: LiveConditions::default(),
             live_bits: 0,
             live_dirty: true,
-            index_cache: vec![(0, crate::pipe::Stage::default()); MICROSTORE_WORDS]
-                .into_boxed_slice(),
             pipe: crate::pipe::Pipe::new(latency),
-            angle_generation: 1,
             block_of: vec![NO_BLOCK; MICROSTORE_WORDS].into_boxed_slice(),
             block_ops: Vec::new(),
             table_clean_from: 0,
             marks: crate::mark::MarkState::default(),
-            fast_strobe: None,
         };
         m.reset();
         Ok(m)
@@ -378,20 +367,12 @@ impl Machine {
         self.table_clean_from = 0;
         self.marks.inside = crate::mark::OUTSIDE;
         self.marks.events.clear();
-        self.fast_strobe = None;
-        self.angles_changed();
     }
 
     /// Forgets the compiled blocks (the words, breakpoints or table sockets changed).
     pub(crate) fn blocks_changed(&mut self) {
         self.block_ops.clear();
         self.block_of.fill(NO_BLOCK);
-    }
-
-    /// Invalidates the fast loop's cached table indexes and words.
-    #[inline]
-    pub(crate) fn angles_changed(&mut self) {
-        self.angle_generation = self.angle_generation.wrapping_add(1).max(1);
     }
 
     /// Plugs a table PROM into socket `slot` (1..=15); it must hold exactly counts-per-turn
@@ -410,9 +391,8 @@ impl Machine {
         }
         self.table.tables[slot - 1] = words;
         self.blocks_changed();
-        // Lookups in flight read the new contents at their edges; cached words are stale.
+        // Lookups in flight read the new contents at their edges.
         self.pipe.reread(&self.table.tables);
-        self.angles_changed();
         // A settled pipeline may point at this socket: its next clock reads the new contents.
         self.table_busy = self.config.table_latency;
         Ok(())

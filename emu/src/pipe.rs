@@ -23,9 +23,15 @@ impl Stage {
     pub fn lookup(tables: &[Vec<i32>], tab: u8, index: u32) -> Stage {
         let address = u64::from(index & 0x000F_FFFF) | u64::from(tab & 15) << 24;
         match read(tables, tab, index) {
-            Ok(value) => Stage(address | u64::from(value) << 32),
+            Ok(value) => Stage::read(tab, index, value),
             Err(_) => Stage(address | 1 << 28),
         }
+    }
+
+    /// A lookup of `tab` (1..=15) at `index` whose read gave `word`.
+    #[inline]
+    pub fn read(tab: u8, index: u32, word: u32) -> Stage {
+        Stage(u64::from(index & 0x000F_FFFF) | u64::from(tab & 15) << 24 | u64::from(word) << 32)
     }
 
     /// The table (0: no lookup).
@@ -50,6 +56,20 @@ impl Stage {
     #[inline]
     pub fn value(self) -> u32 {
         (self.0 >> 32) as u32
+    }
+
+    /// The data register's load from this stage as the oldest at an edge: its word, nothing
+    /// without a lookup; returns the stage when its read faults.
+    #[inline(always)]
+    pub fn load(self, data: &mut u32) -> Option<Stage> {
+        if self.tab() == 0 {
+            None
+        } else if self.bad() {
+            Some(self)
+        } else {
+            *data = self.value();
+            None
+        }
     }
 }
 
@@ -94,21 +114,43 @@ impl Pipe {
     /// The clock edge, as `TableUnit::clock`: the data register loads the word the oldest stage
     /// addresses (and holds when it has no lookup), the stages move on, and `issue` enters (or
     /// the address register holds). Returns the oldest stage when its read faults.
+    ///
+    /// The fast loop marks the ring [`dirty`](Self::touch) once for the stretch, not here.
     #[inline]
     pub fn clock(&mut self, data: &mut u32, issue: Option<Stage>) -> Option<Stage> {
         let oldest = self.ring[self.head.wrapping_sub(self.last) % RING];
         let newest = self.ring[self.head % RING];
         self.head = self.head.wrapping_add(1);
         self.ring[self.head % RING] = issue.unwrap_or(newest);
+        oldest.load(data)
+    }
+
+    /// Whether the pipeline has one stage (latency 2, the default): the fast loop then keeps
+    /// that stage in a register ([`sole`](Self::sole), [`set_sole`](Self::set_sole)) instead of
+    /// clocking the ring.
+    #[inline]
+    pub fn is_single(&self) -> bool {
+        self.last == 0
+    }
+
+    /// The one stage of a single-stage pipeline (the newest in any case).
+    #[inline]
+    pub fn sole(&self) -> Stage {
+        self.ring[self.head % RING]
+    }
+
+    /// Puts the one stage of a single-stage pipeline back (and marks the ring ahead of the
+    /// [`TableUnit`]).
+    #[inline]
+    pub fn set_sole(&mut self, stage: Stage) {
+        self.ring[self.head % RING] = stage;
         self.dirty = true;
-        if oldest.tab() == 0 {
-            None
-        } else if oldest.bad() {
-            Some(oldest)
-        } else {
-            *data = oldest.value();
-            None
-        }
+    }
+
+    /// Marks the ring as ahead of the [`TableUnit`]: [`clock`](Self::clock)s follow.
+    #[inline]
+    pub fn touch(&mut self) {
+        self.dirty = true;
     }
 
     /// The same edge for a [`TableUnit`] the caller clocks itself (the full step).

@@ -125,19 +125,14 @@ impl Machine {
                     return self.stop(StopReason::Paused);
                 }
             } else {
-                let exit = self.run_fast(budget);
+                // The fast loop hands its strobes to the host itself, after their edges, as below
+                // for the full step (and before a fault at the same edge).
+                let exit = self.run_fast(budget, host, observer);
                 self.deliver_marks(observer);
-                // A strobe ends the stretch: the host sees it after its edge, as from the full
-                // step (and before a fault at the same edge).
-                let mut flow = Flow::Continue;
-                if let Some(event) = self.fast_strobe.take() {
-                    flow = host.step(&event);
-                }
-                if let FastExit::Fault(fault) = exit {
-                    return self.set_fault(fault);
-                }
-                if flow == Flow::Pause {
-                    return self.stop(StopReason::Paused);
+                match exit {
+                    FastExit::Done => {}
+                    FastExit::Fault(fault) => return self.set_fault(fault),
+                    FastExit::Paused => return self.stop(StopReason::Paused),
                 }
             }
         }

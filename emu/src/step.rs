@@ -264,9 +264,6 @@ impl Machine {
         if op.touches & touch::SLOW != 0 || self.timer.tick != tick_before || strobe.is_some() {
             self.live_dirty = true;
         }
-        if matches!(op.ydst, YDest::ANG | YDest::KREG) || strobe.is_some() {
-            self.angles_changed();
-        }
         fault
     }
 

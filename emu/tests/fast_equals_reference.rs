@@ -661,3 +661,146 @@ proptest! {
         check_iterations(&case, every)?;
     }
 }
+
+/// One host or observer callback, in the order a run makes them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum Callback {
+    Mark(emu::MarkEvent),
+    Step(emu::StepEvent),
+    Output(u64, u32),
+    Space(u64),
+}
+
+type Log = std::rc::Rc<std::cell::RefCell<Vec<Callback>>>;
+
+/// A host that logs its callbacks into a log it shares with a [`LoggingObserver`] (so the log
+/// has the order of both), feeds the mailbox and pauses at every `every`-th strobe.
+struct LoggingHost {
+    log: Log,
+    pending: std::collections::VecDeque<u32>,
+    strobes: u64,
+    every: u64,
+}
+
+impl emu::Host for LoggingHost {
+    fn mailbox_space(&mut self, port: &mut emu::HostPort<'_>) -> emu::Flow {
+        self.log.borrow_mut().push(Callback::Space(port.cycle()));
+        while port.space() > 0 {
+            match self.pending.pop_front() {
+                Some(w) => {
+                    port.push(w);
+                }
+                None => break,
+            }
+        }
+        emu::Flow::Continue
+    }
+    fn output(&mut self, cycle: u64, value: u32) -> emu::Flow {
+        self.log.borrow_mut().push(Callback::Output(cycle, value));
+        emu::Flow::Continue
+    }
+    fn step(&mut self, event: &emu::StepEvent) -> emu::Flow {
+        self.log.borrow_mut().push(Callback::Step(*event));
+        self.strobes += 1;
+        if self.strobes % self.every == 0 {
+            emu::Flow::Pause
+        } else {
+            emu::Flow::Continue
+        }
+    }
+}
+
+/// An observer that logs the mark events of `marks` into the shared log; `active` watches every
+/// cycle (so every cycle runs through the full step), else none (the fast loop).
+struct LoggingObserver {
+    log: Log,
+    marks: Vec<u16>,
+    active: bool,
+}
+
+impl emu::Observer for LoggingObserver {
+    fn interest(&self, _cycle: u64) -> emu::Interest {
+        if self.active {
+            emu::Interest::Active { until: u64::MAX }
+        } else {
+            emu::Interest::Idle { until: u64::MAX }
+        }
+    }
+    fn cycle(&mut self, _info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
+        emu::Flow::Continue
+    }
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+    fn mark(&mut self, event: &emu::MarkEvent) {
+        self.log.borrow_mut().push(Callback::Mark(*event));
+    }
+}
+
+/// Runs `case` with [`iteration_word`]s and marks, untraced (the fast loop hands its strobes to
+/// the host inside the stretch) and with an observer of every cycle (the full step), with hosts
+/// that pause at every `every`-th strobe: the same stops and states, and the same callbacks to
+/// the host and the observer in the same order with the same cycle stamps.
+fn check_callback_order(case: &Case, marks: &[u16], every: u64) -> Result<(), TestCaseError> {
+    let len = case.words.len() as u16;
+    let mut image = RomImage::new();
+    for (a, r) in case.words.iter().enumerate() {
+        image.set(a, iteration_word(r, a as u16, len).encode());
+    }
+    let (config, _) = build(case);
+    let options = Options {
+        strict: case.strict,
+    };
+    let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let (mut fast, mut full) = (new(), new());
+    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
+        fast.set_table(slot + 1, t.clone()).unwrap();
+        full.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let marks: Vec<u16> = marks.iter().map(|m| m % len).collect();
+    let (log_fast, log_full) = (Log::default(), Log::default());
+    let host = |log: &Log| LoggingHost {
+        log: log.clone(),
+        pending: case.mailbox.iter().copied().collect(),
+        strobes: 0,
+        every,
+    };
+    let observer = |log: &Log, active| LoggingObserver {
+        log: log.clone(),
+        marks: marks.clone(),
+        active,
+    };
+    let (mut host_fast, mut host_full) = (host(&log_fast), host(&log_full));
+    let (mut obs_fast, mut obs_full) = (observer(&log_fast, false), observer(&log_full, true));
+    let mut target = 0;
+    for &slice in case.slices.iter().cycle().take(40) {
+        target = target.max(fast.cycles()) + slice * 5;
+        let stop_fast = fast.run(&mut host_fast, &mut obs_fast, RunLimits::until(target));
+        let stop_full = full.run(&mut host_full, &mut obs_full, RunLimits::until(target));
+        prop_assert_eq!(stop_fast, stop_full);
+        prop_assert_eq!(fast.arch_state(), full.arch_state());
+        prop_assert_eq!(&*log_fast.borrow(), &*log_full.borrow());
+        if !matches!(
+            stop_fast.reason,
+            StopReason::CycleLimit | StopReason::Paused
+        ) {
+            break;
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Strobes handed to the host inside the fast loop: the host and the observer get the same
+    /// callbacks in the same order as from the full step, pauses included.
+    #[test]
+    fn strobes_in_the_fast_loop_keep_the_callback_order(
+        case in case(),
+        marks in prop::collection::vec(any::<u16>(), 0..6),
+        every in prop::sample::select(vec![1u64, 3, u64::MAX]),
+    ) {
+        check_callback_order(&case, &marks, every)?;
+    }
+}
