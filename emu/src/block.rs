@@ -1,6 +1,13 @@
-//! Straight-line blocks for the fast loop: runs of fast words whose next address does not depend
-//! on the machine state, ending at the first word whose next address does (or before a word the
-//! fast loop cannot run), compiled once per entry address.
+//! Blocks for the fast loop: runs of fast words whose next address does not depend on the
+//! machine state, or depends on it only through the condition and the register with the stack
+//! held (a guard: CJP, RPCT, ...), ending at the first word whose next address comes from the
+//! stack or the register (or before a word the fast loop cannot run, a marked or idle word, after
+//! a strobe, at [`MAX_BLOCK`]), compiled once per entry address.
+//!
+//! At a guard the block goes on along one successor ([`likely`]: the fall-through); the fast
+//! loop evaluates the guard's case at its word, from the status register before its edge, the
+//! live inputs and the register, and leaves the block right after that word's edge when the
+//! case goes elsewhere ([`FOLLOW`] marks the cases that stay).
 //!
 //! A block costs one dispatch, one budget test and one Am2910 evaluation for all its words, and
 //! a status load that a later word of the same block overwrites before anything reads the status
@@ -8,7 +15,10 @@
 //! execute one by one, each at its own clock edge, and the tests compare the fast loop with the
 //! full step and the reference model cycle by cycle on random programs.
 //!
-//! A block is only entered whole (the budget must cover it), and only where no table lookup in
+//! The status register is live after every guard (the block may end there), so a status load
+//! is dropped only when a later word overwrites it before any read and any guard.
+//!
+//! A block is only entered whole (the budget must cover it; a guard may leave it earlier), and only where no table lookup in
 //! it can fault: its words use loaded sockets (the index is taken modulo the table length, so a
 //! loaded socket never faults), and no faulting lookup is still in the table pipeline. The only
 //! fault left is the Am2910's in strict mode, at the last word, after every earlier edge.
@@ -18,8 +28,9 @@ use isa::am2901::Destination;
 use isa::am2910::ADDRESS_MASK;
 use isa::microword::{Linkage, MICROSTORE_WORDS};
 
-/// The longest block: bounds the compile work and the memory of the block cache.
-pub(crate) const MAX_BLOCK: usize = 32;
+/// The longest block: bounds the compile work and the memory of the block cache (48: the
+/// precision profile's tracking body, 33 words from its limit test to its strobing return, fits).
+pub(crate) const MAX_BLOCK: usize = 48;
 
 /// Flag bits a block adds to its copies of the words ([`Op::touches`]).
 pub(crate) mod extra {
@@ -30,9 +41,15 @@ pub(crate) mod extra {
     /// An idle word (see [`super::idles`]): a block of its own, which the fast loop
     /// fast-forwards once the word has looped on itself long enough.
     pub const IDLE: u16 = 1 << 13;
+    /// A guard (see [`super::Exit::Choice`]): a word inside a block (never its last, so the bit
+    /// is [`IDLE`]'s, which only a block's last word carries) whose next address depends on
+    /// the state; the block follows one of its successors, and the fast loop leaves the block
+    /// after the word when it goes elsewhere.
+    pub const GUARD: u16 = IDLE;
     /// A word of a block with none of these runs only its kernel (and its status load): no D
-    /// from a block, no scratchpad write, lookup, step former or register action.
-    pub const PLAIN_MASK: u16 = REG_LOAD
+    /// from a block, no scratchpad write, lookup, step former, register action or guard.
+    pub const PLAIN_MASK: u16 = GUARD
+        | REG_LOAD
         | REG_DEC
         | super::touch::D_BLOCK
         | super::touch::SCRATCH_WRITE
@@ -49,11 +66,16 @@ pub(crate) enum Exit {
     Static(u16),
     /// Table I gives a static action for every case the word can see: by
     /// `pass * 2 + register_zero`, the next address in bits 15..0 and the register action
-    /// (`REG_HOLD`, `REG_LOAD`, `REG_DEC` of `exec`) in bits 31..16.
+    /// (`REG_HOLD`, `REG_LOAD`, `REG_DEC` of `exec`) in bits 17..16. On a guard (a word inside
+    /// the block, [`extra::GUARD`]) bit 31 ([`FOLLOW`]) marks the cases that go on to the
+    /// block's next word; the others leave the block after the word.
     Choice([u32; 4]),
     /// The Am2910 in full (stack actions, Y from the register or the stack).
     Sequencer,
 }
+
+/// The bit of a guard's [`Exit::Choice`] case that stays in the block.
+pub(crate) const FOLLOW: u32 = 1 << 31;
 
 /// A compiled block: the words in execution order, with the block's kernels and flags; the last
 /// one carries the block's [`Exit`].
@@ -114,6 +136,20 @@ fn static_next(op: &Op, address: u16) -> Option<(u16, u16)> {
     Some((next, reg))
 }
 
+/// The successor a block follows past a guard: the fall-through, else the first case's. The
+/// microprograms branch off to their rare cases (a fault, a limit: `seq=CJP cc=LT
+/// ba=fault_lost`, `cc=LIMIT`) and wait on live inputs in idle words, which are blocks of their
+/// own; their handlers sit at lower addresses as often as at higher ones, so the direction of a
+/// branch says nothing.
+fn likely(cases: &[u32; 4], address: u16) -> u16 {
+    let fall = (address + 1) & ADDRESS_MASK;
+    if cases.iter().any(|&c| c as u16 == fall) {
+        fall
+    } else {
+        cases[0] as u16
+    }
+}
+
 /// Whether a word reads the status register (conservatively): a status condition, a carry-in
 /// from the status carry, or the CY shift linkage.
 fn reads_status(op: &Op) -> bool {
@@ -164,8 +200,9 @@ pub(crate) fn compile(
     loaded: impl Fn(u8) -> bool,
 ) -> Option<Block> {
     let mut words: Vec<Op> = Vec::new();
+    // Each word's exit: the last one's is the block's, a `Choice` before it makes a guard.
+    let mut exits: Vec<Exit> = Vec::new();
     let mut address = start;
-    let mut exit = Exit::Sequencer;
     loop {
         let op = ops[usize::from(address) & (MICROSTORE_WORDS - 1)];
         if op.touches & touch::NOT_FAST != 0 || (op.tab != 0 && !loaded(op.tab)) {
@@ -189,21 +226,41 @@ pub(crate) fn compile(
             op.touches |= extra::IDLE;
         }
         words.push(op);
-        exit = word_exit;
+        exits.push(word_exit);
         // A strobe ends the block: the fast loop hands its event to the host after the block,
         // and the words after it see the counters it moved (the angle sums, the conditions).
         let strobes = op.stb == isa::microword::Strobe::STEP;
-        match exit {
-            Exit::Static(next) if !alone && !strobes && words.len() < MAX_BLOCK => address = next,
-            _ => break,
+        if alone || strobes || words.len() >= MAX_BLOCK {
+            break;
+        }
+        match word_exit {
+            Exit::Static(next) => address = next,
+            // A guard: the block goes on along the likely successor.
+            Exit::Choice(cases) => address = likely(&cases, address),
+            Exit::Sequencer => break,
         }
     }
-    if words.is_empty() {
-        return None;
+    let exit = exits.pop()?;
+    // The guards: every `Choice` before the last word, its cases to the next word followed.
+    for (i, word_exit) in exits.iter().enumerate() {
+        if let Exit::Choice(mut cases) = *word_exit {
+            let next = words[i + 1].address;
+            for case in &mut cases {
+                if *case as u16 == next {
+                    *case |= FOLLOW;
+                }
+            }
+            words[i].exit = Exit::Choice(cases);
+            words[i].touches |= extra::GUARD;
+        }
     }
-    // Status liveness, backwards from the end of the block (where it is live).
+    // Status liveness, backwards from the end of the block (where it is live, as after every
+    // guard: the block may end there).
     let mut live = true;
     for op in words.iter_mut().rev() {
+        if op.touches & extra::GUARD != 0 {
+            live = true;
+        }
         let writes = op.touches & touch::STATUS != 0;
         if writes && !live {
             op.touches &= !touch::STATUS;

@@ -5,9 +5,10 @@
 //! or the shift linkage reads them, the shift linkage only for shift destinations, the condition
 //! from a truth table that `isa::machine::condition` filled at load, the Am2910 from the Table I
 //! actions that `Instruction::action` gave at load, with the sequencer's registers held in locals
-//! for the stretch. It runs whole blocks (`block`) where it can, a word at a time where it
-//! cannot, and clocks the table pipeline through its own ring (`pipe`; a single-stage pipeline,
-//! the default latency of 2, in a local), written back into the table unit when the stretch
+//! for the stretch. It runs whole blocks (`block`) where it can (leaving one early at a guard
+//! whose case goes off the block's path), a word at a time where it cannot, and clocks the
+//! table pipeline through its own ring (`pipe`; a single-stage pipeline, the default latency
+//! of 2, in a local), written back into the table unit when the stretch
 //! ends. Table indexes come from the index adder's angle sums, formed once per stretch and again
 //! after each strobe that steps a joint, and one reduction modulo the turn (`table_index`). It
 //! must agree exactly with the full step and the reference model: the tests run all three on
@@ -293,6 +294,15 @@ impl Core<'_> {
         } else {
             self.datapath(op, cycle)
         }
+    }
+
+    /// A guard's [`Exit::Choice`] case for the state before its edge.
+    #[inline(always)]
+    fn guard_case(&self, op: &Op) -> u32 {
+        let Exit::Choice(cases) = op.exit else {
+            unreachable!("a guard has a choice")
+        };
+        cases[usize::from(self.pass(op)) * 2 + usize::from(self.reg == 0)]
     }
 
     /// The Am2910 for a word whose next address the block compiler found static: only its
@@ -582,7 +592,7 @@ impl Machine {
             sr: pack_status(&self.status),
         };
         loop {
-            while cycle < end {
+            'dispatch: while cycle < end {
                 let a = usize::from(pc) & (MICROSTORE_WORDS - 1);
                 let mut entry = block_of[a];
                 if entry == NO_BLOCK {
@@ -618,9 +628,27 @@ impl Machine {
                             if op.touches & touch::STATUS != 0 {
                                 core.sr = (result >> 32) as u8;
                             }
-                        } else {
+                        } else if op.touches & extra::GUARD == 0 {
                             // No table fault inside a block (see `block`).
                             let _ = core.datapath(op, cycle);
+                        } else {
+                            // A guard: its case from the status before its edge and the
+                            // register, its register action after its datapath; a case that
+                            // does not go on to the block's next word leaves the block here.
+                            let case = core.guard_case(op);
+                            let _ = core.datapath(op, cycle);
+                            cycle += 1;
+                            match (case >> 16) & 3 {
+                                REG_LOAD_U32 => core.reg = op.seq_d,
+                                REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
+                                _ => {}
+                            }
+                            if case & block::FOLLOW == 0 {
+                                pc = case as u16;
+                                core.upc = (pc + 1) & ADDRESS_MASK;
+                                continue 'dispatch;
+                            }
+                            continue;
                         }
                         cycle += 1;
                     }

@@ -311,11 +311,11 @@ fn block_word(r: &[u32; 27], len: u16) -> Decoded {
 
 /// Runs `case` with [`block_word`]s and breakpoints at `breaks` on the machine and the
 /// reference, slice by slice; at a breakpoint the reference runs to the same cycle.
-fn check_blocks(case: &Case, breaks: &[u16]) -> Result<(), TestCaseError> {
+fn check_blocks(case: &Case, breaks: &[u16], words: WordFn) -> Result<(), TestCaseError> {
     let len = case.words.len() as u16;
     let mut image = RomImage::new();
     for (a, r) in case.words.iter().enumerate() {
-        image.set(a, block_word(r, len).encode());
+        image.set(a, words(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
     let options = Options {
@@ -376,8 +376,43 @@ proptest! {
         case in case(),
         breaks in prop::collection::vec(any::<u16>(), 0..3),
     ) {
-        check_blocks(&case, &breaks)?;
+        check_blocks(&case, &breaks, |r, _, len| block_word(r, len))?;
     }
+
+    /// Programs rich in conditional branches (CJP and RPCT on status conditions and live
+    /// inputs, both polarities, targets before and after the word) between straight-line
+    /// words: the blocks run through their guards and leave at them in both directions, with
+    /// breakpoints inside and at the guards' targets; the same stops and states.
+    #[test]
+    fn guards_equal_the_reference(
+        case in case(),
+        breaks in prop::collection::vec(any::<u16>(), 0..3),
+    ) {
+        check_blocks(&case, &breaks, guard_word)?;
+    }
+}
+
+/// A word generator: random numbers, the word's address, the image length.
+type WordFn = fn(&[u32; 27], u16, u16) -> Decoded;
+
+/// A random word biased towards the conditional branches that a block follows past (guards):
+/// CJP (a random condition: status flags or a live input, either polarity) and RPCT, with
+/// targets anywhere in the image, among straight-line words of which half load the status
+/// register and a few strobe or acknowledge the timer.
+fn guard_word(r: &[u32; 27], _address: u16, len: u16) -> Decoded {
+    let mut w = block_word(r, len);
+    match r[8] % 10 {
+        0..=3 => w.seq = Instruction::CONT,
+        4..=6 => w.seq = Instruction::CJP,
+        7 => w.seq = Instruction::RPCT,
+        8 => w.seq = Instruction::LDCT,
+        _ => {}
+    }
+    // Conditional branches mostly with a real condition.
+    if w.cc == Condition::ALWAYS && r[9] % 4 != 0 {
+        w.cc = Condition::ALL[(r[9] / 4) as usize % Condition::ALL.len()];
+    }
+    w
 }
 
 #[path = "common/mod.rs"]
@@ -445,11 +480,11 @@ fn idle_word(r: &[u32; 27], address: u16, len: u16) -> Decoded {
 /// path) against the reference, and traced (every cycle through the full step, the marks derived
 /// from the executed addresses by an observer): the same stops, states, outputs and strobes, and
 /// the same mark events.
-fn check_idle(case: &Case, marks: &[u16]) -> Result<(), TestCaseError> {
+fn check_idle(case: &Case, marks: &[u16], words: WordFn) -> Result<(), TestCaseError> {
     let len = case.words.len() as u16;
     let mut image = RomImage::new();
     for (a, r) in case.words.iter().enumerate() {
-        image.set(a, idle_word(r, a as u16, len).encode());
+        image.set(a, words(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
     let options = Options {
@@ -511,7 +546,18 @@ proptest! {
         case in case(),
         marks in prop::collection::vec(any::<u16>(), 0..6),
     ) {
-        check_idle(&case, &marks)?;
+        check_idle(&case, &marks, idle_word)?;
+    }
+
+    /// Programs rich in conditional branches with marks (a marked word ends a block before a
+    /// guard's successor, a guard's target may be marked), the timer ticking: the fast loop
+    /// equals the reference and an observer of every cycle, mark events included.
+    #[test]
+    fn guards_with_marks_equal_the_reference(
+        case in case(),
+        marks in prop::collection::vec(any::<u16>(), 0..6),
+    ) {
+        check_idle(&case, &marks, guard_word)?;
     }
 }
 
