@@ -578,8 +578,22 @@ pub fn static_setup_bound(program: &Microprogram) -> Result<bound::Bound, String
     // The JMAP list is one for every JMAP: leave out what each JMAP cannot take (next_seg's
     // takes a command, seg_arc's last word a chain entry).
     let commands = q.map_targets.clone();
-    let command_map = from + 1;
-    let chain_map = program.label("seg_arc.v").map_err(|e| e.to_string())? as u16 + 1;
+    let jmap_after = |label: &str| -> Result<u16, String> {
+        let at = program.label(label).map_err(|e| e.to_string())? as u16 + 1;
+        let is_jmap = program
+            .image
+            .get(usize::from(at))
+            .is_some_and(|w| w.decode().seq == isa::am2910::Instruction::JMAP);
+        if is_jmap {
+            Ok(at)
+        } else {
+            Err(format!(
+                "the word after {label} is not the JMAP of its mailbox wait"
+            ))
+        }
+    };
+    let command_map = jmap_after("next_seg")?;
+    let chain_map = jmap_after("seg_arc.v")?;
     for &c in &chains {
         q.exclude.push(bound::Exclusion::Edge {
             from: command_map,

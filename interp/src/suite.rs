@@ -174,30 +174,16 @@ pub fn run_suite(
 
 /// The summary lines of a profile.
 pub fn summary(r: &ProfileReport) -> String {
-    let worst = r
-        .jobs
-        .iter()
-        .map(|j| j.worst_iteration_cycles)
-        .max()
-        .unwrap_or(0);
-    let worst_inc = r
-        .jobs
-        .iter()
-        .map(|j| j.worst_increment_cycles)
-        .max()
-        .unwrap_or(0);
+    let most = |f: fn(&JobResult) -> u64| r.jobs.iter().map(f).max().unwrap_or(0);
+    let worst = most(|j| j.worst_iteration_cycles);
+    let worst_inc = most(|j| j.worst_increment_cycles);
     let worst_err = r
         .jobs
         .iter()
         .map(|j| j.worst_path_error_mm)
         .fold(0.0, f64::max);
     let changes: usize = r.jobs.iter().map(|j| j.segment_changes).sum();
-    let worst_change = r
-        .jobs
-        .iter()
-        .map(|j| j.worst_segment_change_cycles)
-        .max()
-        .unwrap_or(0);
+    let worst_change = most(|j| j.worst_segment_change_cycles);
     let matched = r
         .jobs
         .iter()

@@ -41,30 +41,21 @@ fn generated_tracking_code_is_fresh() {
     }
 }
 
-/// Runs a suite job on the machine with the iteration meter; returns (model run, machine run,
-/// meter, program).
-fn run(
-    p: &Profile,
-    name: &str,
-) -> (
+/// A job's run: the model's, the machine's, the iteration meter and the program.
+type JobRun = (
     robot::track::Run,
     interp::harness::MachineRun,
     IterationMeter,
     Microprogram,
-) {
+);
+
+/// Runs a suite job on the machine with the iteration meter.
+fn run(p: &Profile, name: &str) -> JobRun {
     run_job(p, &job(name))
 }
 
 /// Runs a job on the machine with the iteration meter.
-fn run_job(
-    p: &Profile,
-    j: &Job,
-) -> (
-    robot::track::Run,
-    interp::harness::MachineRun,
-    IterationMeter,
-    Microprogram,
-) {
+fn run_job(p: &Profile, j: &Job) -> JobRun {
     let m = model(p);
     let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
     let words = job_words(j, &m, &program).expect("words");
