@@ -78,6 +78,8 @@ struct Core<'m> {
     /// The same by table number: `sockets[tab]` is table `tab`'s words (empty for an empty
     /// socket and for 0), so a read is one slice access.
     sockets: [&'m [i32]; 16],
+    /// The same as pointers for the compiled blocks (`jit::State::sockets`; null when empty).
+    socket_ptrs: [*const i32; 16],
     /// `TableUnit::data` for the stretch.
     data: u32,
     /// The index adder's angle sources by `AngleSel` code, unreduced (each below `3n`): 0, the
@@ -281,6 +283,49 @@ impl Core<'_> {
         StepEvent { cycle, steps }
     }
 
+    /// Runs a compiled block (`jit`) on this state: the machine's registers go in through
+    /// `jit::State` and the scalars come back. Returns the outcome (`jit::left`, ...) and the
+    /// cycles it ran, at most `budget`.
+    #[inline]
+    fn run_compiled(&mut self, block: &crate::jit::Compiled, budget: u64) -> (u64, u64) {
+        let Some((ram, q)) = self.alu.words_mut_32() else {
+            unreachable!("the JIT runs 32-bit words only")
+        };
+        let mut state = crate::jit::State {
+            ram: ram.as_mut_ptr(),
+            q,
+            sums: self.sums.as_ptr(),
+            k: self.angles.k.as_ptr(),
+            counters: self.angles.counters.as_ptr(),
+            scratch: self.scratch.words.as_mut_ptr(),
+            err: self.steps.err.as_mut_ptr(),
+            lever: self.steps.lever_neg.as_mut_ptr(),
+            sockets: self.socket_ptrs.as_ptr(),
+            sole: self.sole.bits(),
+            latch_word: if block.reads_steps {
+                self.steps.latch_word()
+            } else {
+                0
+            },
+            sr: u32::from(self.sr),
+            data: self.data,
+            busy: self.table_busy,
+            live: u32::from(self.live),
+            reg: u32::from(self.reg),
+            budget,
+            done: 0,
+        };
+        let outcome = block.call(&mut state);
+        debug_assert!(state.done >= 1 && state.done <= budget, "the compiled block's budget");
+        self.sr = state.sr as u8;
+        self.data = state.data;
+        self.table_busy = state.busy;
+        self.live = state.live as u16;
+        self.reg = state.reg as u16;
+        self.sole = Stage::from_bits(state.sole);
+        (outcome, state.done)
+    }
+
     /// A word of a block: only its kernel and status load when it has nothing else to do and
     /// the table pipeline is settled, else the whole datapath.
     #[inline(always)]
@@ -457,7 +502,7 @@ const RARE_MASK: u16 =
     touch::SCRATCH_WRITE | touch::STEP_FORMER | touch::BOARD | extra::REG_LOAD | extra::REG_DEC;
 
 /// The `TICK` condition's bit in the live bits.
-const TICK_BIT: u16 = 1 << Condition::TICK as u16;
+pub(crate) const TICK_BIT: u16 = 1 << Condition::TICK as u16;
 
 /// Whether a word strobes the step outputs.
 #[inline(always)]
@@ -537,6 +582,7 @@ impl Machine {
         stack[..usize::from(self.seq.stack_pointer())].copy_from_slice(self.seq.stack());
         let mut block_ops = core::mem::take(&mut self.block_ops);
         let mut block_of = core::mem::take(&mut self.block_of);
+        let mut jit = self.jit.take();
         let Machine {
             pipe,
             ops,
@@ -563,10 +609,22 @@ impl Machine {
         for (socket, words) in sockets[1..].iter_mut().zip(tables) {
             *socket = words;
         }
+        let mut socket_ptrs = [core::ptr::null(); 16];
+        for (p, words) in socket_ptrs.iter_mut().zip(sockets) {
+            if !words.is_empty() {
+                *p = words.as_ptr();
+            }
+        }
+        let mut loaded = [false; 16];
+        for (l, words) in loaded.iter_mut().zip(sockets) {
+            *l = !words.is_empty();
+        }
+        let program = crate::jit::Program { ops, loaded };
         let mut core = Core {
             alu,
             tables,
             sockets,
+            socket_ptrs,
             data: table.data,
             sums: angle_sums(&angles.counters),
             modulus: Modulus::new(angles.n),
@@ -617,44 +675,86 @@ impl Machine {
                 if whole {
                     let first = (entry >> BLOCK_LEN_BITS) as usize;
                     let words = &block_ops[first..first + (entry & BLOCK_LEN_MASK) as usize];
-                    let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
+                    let (interpreted_last, body) =
+                        words.split_last().unwrap_or_else(|| unreachable!());
                     let marked = words[0].touches & touch::MARK != 0;
                     if mark::crosses(inside, pc, marked) {
                         mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
                     }
-                    for op in body {
-                        if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
-                            let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
-                            if op.touches & touch::STATUS != 0 {
-                                core.sr = (result >> 32) as u8;
+                    let compiled = match jit.as_deref_mut() {
+                        Some(j) => j.lookup(a, words, &program),
+                        None => None,
+                    };
+                    // The block's last word, or the last word a compiled block ran when it
+                    // leaves the Am2910 to the loop (a stack action, or Y from the register or
+                    // the stack), with its address.
+                    let mut ended = None;
+                    if let Some(block) = compiled {
+                        let (outcome, done) = core.run_compiled(&block, end - cycle);
+                        if crate::jit::left(outcome) {
+                            // The code ran up to a word whose next address it knows, and that
+                            // word's Am2910 action; a strobe there is the loop's to clock and
+                            // hand over.
+                            if crate::jit::strobed(outcome) {
+                                strobe = Some(core.strobe(cycle + done - 1));
                             }
-                        } else if op.touches & extra::GUARD == 0 {
-                            // No table fault inside a block (see `block`).
-                            let _ = core.datapath(op, cycle);
-                        } else {
-                            // A guard: its case from the status before its edge and the
-                            // register, its register action after its datapath; a case that
-                            // does not go on to the block's next word leaves the block here.
-                            let case = core.guard_case(op);
-                            let _ = core.datapath(op, cycle);
-                            cycle += 1;
-                            match (case >> 16) & 3 {
-                                REG_LOAD_U32 => core.reg = op.seq_d,
-                                REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
-                                _ => {}
+                            cycle += done;
+                            pc = crate::jit::address(outcome);
+                            core.upc = (pc + 1) & ADDRESS_MASK;
+                            if let Some(event) = strobe.take() {
+                                idle_loops = 0;
+                                if deliver(&mut marks.events, observer, host, &event)
+                                    == Flow::Pause
+                                {
+                                    exit = FastExit::Paused;
+                                    stopped = true;
+                                    break;
+                                }
                             }
-                            if case & block::FOLLOW == 0 {
-                                pc = case as u16;
-                                core.upc = (pc + 1) & ADDRESS_MASK;
-                                continue 'dispatch;
-                            }
-                            continue;
+                            continue 'dispatch;
                         }
-                        cycle += 1;
+                        cycle += done - 1;
+                        ended = Some((crate::jit::address(outcome), crate::jit::pass(outcome)));
                     }
-                    let address = last.address;
-                    let pass = core.pass(last);
-                    let fault = core.block_word(last, cycle);
+                    let (last, address, pass, fault) = if let Some((address, pass)) = ended {
+                        // No table fault inside a block (see `block`).
+                        (&ops[usize::from(address)], address, pass, None)
+                    } else {
+                        let last = interpreted_last;
+                        for op in body {
+                            if op.touches & extra::PLAIN_MASK == 0 && core.table_busy == 0 {
+                                let result = (op.kernel)(core.alu, op, op.d_const, core.sr);
+                                if op.touches & touch::STATUS != 0 {
+                                    core.sr = (result >> 32) as u8;
+                                }
+                            } else if op.touches & extra::GUARD == 0 {
+                                // No table fault inside a block (see `block`).
+                                let _ = core.datapath(op, cycle);
+                            } else {
+                                // A guard: its case from the status before its edge and the
+                                // register, its register action after its datapath; a case that
+                                // does not go on to the block's next word leaves the block here.
+                                let case = core.guard_case(op);
+                                let _ = core.datapath(op, cycle);
+                                cycle += 1;
+                                match (case >> 16) & 3 {
+                                    REG_LOAD_U32 => core.reg = op.seq_d,
+                                    REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
+                                    _ => {}
+                                }
+                                if case & block::FOLLOW == 0 {
+                                    pc = case as u16;
+                                    core.upc = (pc + 1) & ADDRESS_MASK;
+                                    continue 'dispatch;
+                                }
+                                continue;
+                            }
+                            cycle += 1;
+                        }
+                        let pass = core.pass(last);
+                        let fault = core.block_word(last, cycle);
+                        (last, last.address, pass, fault)
+                    };
                     if strobes(last) {
                         strobe = Some(core.strobe(cycle));
                     }
@@ -807,6 +907,7 @@ impl Machine {
         self.table.data = data;
         self.block_ops = block_ops;
         self.block_of = block_of;
+        self.jit.put(jit);
         self.pipe.sync(&mut self.table);
         self.pc = pc;
         self.cycle = cycle;

@@ -70,6 +70,8 @@ mod block;
 pub mod builder;
 mod exec;
 mod fast;
+#[allow(unsafe_code)]
+mod jit;
 pub mod host;
 mod kernel;
 pub mod load;
@@ -86,8 +88,8 @@ pub mod trace;
 
 pub use host::{Flow, Host, HostPort, Recorder, StepEvent};
 pub use machine::{
-    ArchState, ConfigError, EventCounts, Fault, Machine, Options, SequencerState, Stop, StopReason,
-    TableMessage, check_config,
+    ArchState, ConfigError, DEFAULT_JIT_THRESHOLD, EventCounts, Fault, JitStats, Machine, Options,
+    SequencerState, Stop, StopReason, TableMessage, check_config,
 };
 pub use mark::{MarkEvent, MarkKind};
 pub use observe::{CycleInfo, Interest, Observer, Observers};

@@ -74,12 +74,52 @@ pub fn check_config(config: &MachineConfig) -> Result<(Width, Variant), ConfigEr
 }
 
 /// Options of the emulator that are not part of the machine.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Options {
     /// Turn the data sheet's defined-but-wrong happenings (Am2910 push on full, pop from empty,
     /// a return from the empty stack, reading the empty mailbox) into faults instead of counting
     /// them.
     pub strict: bool,
+    /// Compile hot blocks of the fast loop to native code (on by default; only the 32-bit board
+    /// with the default table latency of 2 is compiled, other machines always interpret). The
+    /// behaviour is the same either way, cycle for cycle.
+    pub jit: bool,
+    /// Whole entries of a block before it is compiled ([`DEFAULT_JIT_THRESHOLD`] by default;
+    /// tests set it low so that short random programs run compiled code).
+    pub jit_threshold: u32,
+}
+
+/// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries, when
+/// its compile time (a fraction of a millisecond) is small against the run ahead.
+pub const DEFAULT_JIT_THRESHOLD: u32 = 1000;
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            strict: false,
+            jit: true,
+            jit_threshold: DEFAULT_JIT_THRESHOLD,
+        }
+    }
+}
+
+impl Options {
+    /// The default options in strict mode.
+    pub fn strict() -> Options {
+        Options {
+            strict: true,
+            ..Options::default()
+        }
+    }
+}
+
+/// What the block compiler has done in a machine ([`Machine::jit_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct JitStats {
+    /// Blocks compiled to native code.
+    pub blocks_compiled: u64,
+    /// Entries of compiled blocks (each runs a block, or its part up to a guard that left it).
+    pub calls: u64,
 }
 
 /// A machine fault: the run cannot go on.
@@ -274,6 +314,8 @@ pub struct Machine {
     pub(crate) table_clean_from: u64,
     /// The observer's marked addresses and their events (see `mark`).
     pub(crate) marks: crate::mark::MarkState,
+    /// The block compiler (`jit`), where the options and the machine allow it.
+    pub(crate) jit: crate::jit::Slot,
 }
 
 /// `Machine::block_of`: not compiled yet.
@@ -299,6 +341,11 @@ impl Machine {
         // Exactly MICROSTORE_WORDS entries: the conversion cannot fail.
         let ops: Box<[Op; MICROSTORE_WORDS]> = ops.try_into().unwrap_or_else(|_| unreachable!());
         let latency = config.table_latency;
+        let jit = crate::jit::Slot::new(
+            options.jit && crate::jit::supported(mask, latency),
+            config.counts_per_turn,
+            options.jit_threshold,
+        );
         let mut m = Machine {
             angles: AngleUnit::new(config.counts_per_turn),
             table: TableUnit::new(config.table_latency),
@@ -334,6 +381,7 @@ impl Machine {
             block_ops: Vec::new(),
             table_clean_from: 0,
             marks: crate::mark::MarkState::default(),
+            jit,
         };
         m.reset();
         Ok(m)
@@ -373,6 +421,12 @@ impl Machine {
     pub(crate) fn blocks_changed(&mut self) {
         self.block_ops.clear();
         self.block_of.fill(NO_BLOCK);
+        self.jit.clear();
+    }
+
+    /// What the block compiler has done so far (zero when it is off).
+    pub fn jit_stats(&self) -> JitStats {
+        self.jit.stats()
     }
 
     /// Plugs a table PROM into socket `slot` (1..=15); it must hold exactly counts-per-turn

@@ -34,6 +34,18 @@ impl Stage {
         Stage(u64::from(index & 0x000F_FFFF) | u64::from(tab & 15) << 24 | u64::from(word) << 32)
     }
 
+    /// The packed word (for the compiled blocks, `jit`, which keep a stage in a register).
+    #[inline]
+    pub fn bits(self) -> u64 {
+        self.0
+    }
+
+    /// A stage from its packed word ([`bits`](Self::bits)).
+    #[inline]
+    pub fn from_bits(bits: u64) -> Stage {
+        Stage(bits)
+    }
+
     /// The table (0: no lookup).
     #[inline]
     pub fn tab(self) -> u8 {

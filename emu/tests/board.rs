@@ -279,7 +279,7 @@ fn the_mailbox_fifo() {
         mailbox_depth: 4,
         ..MachineConfig::default()
     };
-    let mut m = machine_with(&b, config, Options { strict: true });
+    let mut m = machine_with(&b, config, Options::strict());
     let mut host = Recorder::new();
     let words: Vec<u32> = (1..=10).map(|i| i * 0x1111).collect();
     host.queue(words.iter().copied());

@@ -4,7 +4,7 @@
 
 use emu::reference::Reference;
 use emu::trace::{TextTrace, TraceFilter};
-use emu::{Machine, Options, Program, Recorder, RunLimits, StopReason};
+use emu::{JitStats, Machine, Options, Program, Recorder, RunLimits, StopReason};
 use isa::am2901::{Destination, Function, Source};
 use isa::am2910::Instruction;
 use isa::image::RomImage;
@@ -96,6 +96,19 @@ struct Case {
     tables: Vec<Vec<i32>>,
     slices: Vec<u64>,
     traced: bool,
+    /// The block compiler on (it compiles only the 32-bit board at latency 2), and its
+    /// threshold: low, so the short random runs enter compiled blocks.
+    jit: bool,
+    jit_threshold: u32,
+}
+
+/// The machine's options for a case.
+fn options(case: &Case) -> Options {
+    Options {
+        strict: case.strict,
+        jit: case.jit,
+        jit_threshold: case.jit_threshold,
+    }
 }
 
 fn case() -> impl Strategy<Value = Case> {
@@ -144,6 +157,9 @@ fn case() -> impl Strategy<Value = Case> {
                     .map(|_| (0..counts).map(|_| next()).collect())
                     .collect();
                 let vector = vector % words.len() as u16;
+                // Three cases in four with the JIT, compiling after 1 to 4 entries.
+                let jit = (seed >> 40) & 3 != 0;
+                let jit_threshold = 1 + ((seed >> 42) & 3) as u32;
                 Case {
                     words,
                     holes,
@@ -159,6 +175,8 @@ fn case() -> impl Strategy<Value = Case> {
                     tables,
                     slices,
                     traced,
+                    jit,
+                    jit_threshold,
                 }
             },
         )
@@ -198,9 +216,7 @@ fn build(case: &Case) -> (MachineConfig, RomImage) {
 
 fn check(case: &Case) -> Result<(), TestCaseError> {
     let (config, image) = build(case);
-    let options = Options {
-        strict: case.strict,
-    };
+    let options = options(case);
     let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
     let mut r = Reference::new(config, image, options).unwrap();
     for (slot, t) in case.tables.iter().enumerate() {
@@ -311,16 +327,14 @@ fn block_word(r: &[u32; 27], len: u16) -> Decoded {
 
 /// Runs `case` with [`block_word`]s and breakpoints at `breaks` on the machine and the
 /// reference, slice by slice; at a breakpoint the reference runs to the same cycle.
-fn check_blocks(case: &Case, breaks: &[u16], words: WordFn) -> Result<(), TestCaseError> {
+fn check_blocks(case: &Case, breaks: &[u16], words: WordFn) -> Result<JitStats, TestCaseError> {
     let len = case.words.len() as u16;
     let mut image = RomImage::new();
     for (a, r) in case.words.iter().enumerate() {
         image.set(a, words(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
-    let options = Options {
-        strict: case.strict,
-    };
+    let options = options(case);
     let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
     let mut r = Reference::new(config, image, options).unwrap();
     // Table 2 stays an empty socket: a block stops before a lookup in it.
@@ -363,7 +377,7 @@ fn check_blocks(case: &Case, breaks: &[u16], words: WordFn) -> Result<(), TestCa
             break;
         }
     }
-    Ok(())
+    Ok(m.jit_stats())
 }
 
 proptest! {
@@ -390,6 +404,53 @@ proptest! {
     ) {
         check_blocks(&case, &breaks, guard_word)?;
     }
+}
+
+/// The block compiler is exercised, not bypassed: on the 32-bit board at latency 2 with a
+/// threshold of one entry, random programs rich in guards (and straight-line ones) equal the
+/// reference stop for stop, and most of them run compiled blocks (the machine counts the
+/// blocks compiled and the calls; a JIT that never ran would fail here).
+#[test]
+fn compiled_blocks_run_and_equal_the_reference() {
+    use proptest::test_runner::{Config, TestRunner};
+    let cases = 200u32;
+    let mut runner = TestRunner::new(Config {
+        cases,
+        ..Config::default()
+    });
+    let ran = std::cell::Cell::new((0u32, JitStats::default()));
+    let strategy = (
+        case().prop_map(|mut c| {
+            c.bits = 32;
+            c.latency = 2;
+            c.jit = true;
+            c.jit_threshold = 1;
+            c
+        }),
+        prop::collection::vec(any::<u16>(), 0..2),
+        any::<bool>(),
+    );
+    runner
+        .run(&strategy, |(case, breaks, straight)| {
+            let stats = if straight {
+                check_blocks(&case, &breaks, |r, _, len| block_word(r, len))?
+            } else {
+                check_blocks(&case, &breaks, guard_word)?
+            };
+            let (mut with_calls, mut total) = ran.get();
+            with_calls += u32::from(stats.calls > 0);
+            total.blocks_compiled += stats.blocks_compiled;
+            total.calls += stats.calls;
+            ran.set((with_calls, total));
+            Ok(())
+        })
+        .unwrap();
+    let (with_calls, total) = ran.get();
+    assert!(
+        with_calls >= cases / 2,
+        "only {with_calls} of {cases} cases ran compiled code ({total:?})"
+    );
+    assert!(total.calls > total.blocks_compiled, "{total:?}");
 }
 
 /// A word generator: random numbers, the word's address, the image length.
@@ -487,9 +548,7 @@ fn check_idle(case: &Case, marks: &[u16], words: WordFn) -> Result<(), TestCaseE
         image.set(a, words(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
-    let options = Options {
-        strict: case.strict,
-    };
+    let options = options(case);
     let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
     let (mut fast, mut full) = (new(), new());
     let mut r = Reference::new(config.clone(), image.clone(), options).unwrap();
@@ -634,9 +693,7 @@ fn check_iterations(case: &Case, every: u64) -> Result<(), TestCaseError> {
         image.set(a, iteration_word(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
-    let options = Options {
-        strict: case.strict,
-    };
+    let options = options(case);
     let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
     let (mut fast, mut full) = (new(), new());
     let mut r = Reference::new(config.clone(), image.clone(), options).unwrap();
@@ -794,9 +851,7 @@ fn check_callback_order(case: &Case, marks: &[u16], every: u64) -> Result<(), Te
         image.set(a, iteration_word(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
-    let options = Options {
-        strict: case.strict,
-    };
+    let options = options(case);
     let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
     let (mut fast, mut full) = (new(), new());
     for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {

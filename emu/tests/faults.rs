@@ -39,7 +39,7 @@ fn stack_overflow_counts_by_default_and_faults_in_strict_mode() {
     assert_eq!(m.events().push_on_full, 1);
     assert_eq!(m.sequencer().stack(), &[1, 2, 3, 4, 6]);
 
-    let mut m = machine_with(&b, MachineConfig::default(), Options { strict: true });
+    let mut m = machine_with(&b, MachineConfig::default(), Options::strict());
     let stop = m.run_for(100);
     assert_eq!(
         stop.reason,
@@ -56,7 +56,7 @@ fn stack_overflow_counts_by_default_and_faults_in_strict_mode() {
         stack_depth: 9,
         ..MachineConfig::default()
     };
-    let mut m = machine_with(&b, config, Options { strict: true });
+    let mut m = machine_with(&b, config, Options::strict());
     assert_eq!(m.run_for(100).reason, StopReason::Halted);
 }
 
@@ -85,7 +85,7 @@ fn pop_from_the_empty_stack() {
         (m.events().pop_on_empty, m.events().empty_stack_read),
         (1, 1)
     );
-    let mut m = machine_with(&b, MachineConfig::default(), Options { strict: true });
+    let mut m = machine_with(&b, MachineConfig::default(), Options::strict());
     let stop = m.run_for(10);
     assert_eq!(
         stop.reason,
@@ -185,7 +185,7 @@ fn reading_the_empty_mailbox() {
     assert_eq!(m.run_for(10).reason, StopReason::Halted);
     assert_eq!(m.register(1), 0, "an empty FIFO reads 0");
     assert_eq!(m.events().mailbox_empty_read, 1);
-    let mut m = machine_with(&b, MachineConfig::default(), Options { strict: true });
+    let mut m = machine_with(&b, MachineConfig::default(), Options::strict());
     assert_eq!(
         m.run_for(10).reason,
         StopReason::Fault {

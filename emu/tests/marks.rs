@@ -122,7 +122,13 @@ fn table() -> Vec<i32> {
 }
 
 fn machine(b: &ImageBuilder) -> emu::Machine {
-    let mut m = machine_with(b, config(), Options { strict: true });
+    // The block compiler on from the first entry: the marks are the loop's to record around
+    // compiled blocks too.
+    let options = Options {
+        jit_threshold: 1,
+        ..Options::strict()
+    };
+    let mut m = machine_with(b, config(), options);
     m.set_table(1, table()).expect("table 1");
     m
 }
@@ -271,7 +277,7 @@ fn the_wait_fast_forwarded_equals_the_reference() {
     ] {
         let mut m = machine(&b);
         let mut r =
-            Reference::new(config(), b.image(), Options { strict: true }).expect("reference");
+            Reference::new(config(), b.image(), Options::strict()).expect("reference");
         r.set_table(1, table()).expect("table 1");
         let mut host = Recorder::new();
         let mut target = 0;

@@ -102,7 +102,7 @@ fn branches_calls_and_returns() {
         vector: 9,
         ..MachineConfig::default()
     };
-    let mut m = machine_with(&b, config, Options { strict: true });
+    let mut m = machine_with(&b, config, Options::strict());
     let (trace, stop) = traced(&mut m, &mut Recorder::new(), 100);
     assert_eq!(stop.reason, StopReason::Halted);
     assert_eq!(
@@ -221,7 +221,7 @@ fn loops_maps_and_reset() {
     b.word(TRAP); // 18
     b.label("done");
     b.word(HALT); // 19
-    let mut m = machine_with(&b, MachineConfig::default(), Options { strict: true });
+    let mut m = machine_with(&b, MachineConfig::default(), Options::strict());
     let mut host = Recorder::new();
     host.queue([0x0000_0011, 0xABCD_E013]);
     let (trace, stop) = traced(&mut m, &mut host, 200);

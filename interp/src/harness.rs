@@ -232,7 +232,7 @@ pub fn run_words(
         ..MachineConfig::default()
     };
     let prog = Program::new(program.image.clone(), Some(program.symbols.clone()));
-    let mut m = Machine::new(config, prog, Options { strict: true })
+    let mut m = Machine::new(config, prog, Options::strict())
         .map_err(|e| HarnessError::Machine(e.to_string()))?;
     for t in model.tables.iter() {
         m.set_table(t.slot as usize, t.words.clone())

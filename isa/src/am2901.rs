@@ -1240,6 +1240,18 @@ impl FastAlu {
         self.q = value & self.mask;
     }
 
+    /// RAM and Q of a 32-bit word, for a caller that computes on them in place (the emulator's
+    /// compiled blocks): every `u32` is in range at that width, so any value it stores keeps the
+    /// invariant. `None` for narrower words.
+    #[inline]
+    pub fn words_mut_32(&mut self) -> Option<(&mut [u32; REGISTERS], &mut u32)> {
+        if self.bits == 32 {
+            Some((&mut self.ram, &mut self.q))
+        } else {
+            None
+        }
+    }
+
     /// The combinational outputs for the state before the edge, D (masked to the width) and the
     /// carry into slice 0.
     ///

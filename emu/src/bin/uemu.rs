@@ -76,6 +76,9 @@ struct RunArgs {
     /// Make Am2910 stack overflow/underflow and empty-mailbox reads faults instead of counting them.
     #[arg(long)]
     strict: bool,
+    /// Interpret every block: no native code for hot blocks (the same behaviour, slower).
+    #[arg(long)]
+    no_jit: bool,
     /// Words for the host mailbox (whitespace separated, # comments), fed as the FIFO frees.
     #[arg(long, value_name = "WORDS.txt")]
     mailbox_file: Option<PathBuf>,
@@ -204,6 +207,8 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         program,
         Options {
             strict: args.strict,
+            jit: !args.no_jit,
+            ..Options::default()
         },
     )
     .map_err(|e| Usage(format!("machine configuration: {e}")))?;
