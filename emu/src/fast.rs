@@ -312,6 +312,9 @@ impl Core<'_> {
             busy: self.table_busy,
             live: u32::from(self.live),
             reg: u32::from(self.reg),
+            sp: u32::from(self.sp),
+            depth: u32::from(self.depth),
+            stack: self.stack.as_mut_ptr(),
             budget,
             done: 0,
         };
@@ -322,6 +325,7 @@ impl Core<'_> {
         self.table_busy = state.busy;
         self.live = state.live as u16;
         self.reg = state.reg as u16;
+        self.sp = state.sp as u8;
         self.sole = Stage::from_bits(state.sole);
         (outcome, state.done)
     }
@@ -691,6 +695,11 @@ impl Machine {
                     let mut ended = None;
                     if let Some(block) = compiled {
                         let (outcome, done) = core.run_compiled(&block, end - cycle);
+                        if marked && done > 1 {
+                            // A marked word is alone in its block: the code went on past it at
+                            // the next cycle, to unmarked words.
+                            mark::cross(&mut marks.events, &mut inside, pc, false, cycle + 1);
+                        }
                         if crate::jit::left(outcome) {
                             // The code ran up to a word whose next address it knows, and that
                             // word's Am2910 action; a strobe there is the loop's to clock and

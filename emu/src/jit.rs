@@ -28,7 +28,9 @@
 //! [`Options::jit_threshold`]: crate::Options::jit_threshold
 
 use crate::block::{Exit, FOLLOW, extra};
-use crate::exec::{COND_ALWAYS, COND_STATUS, Op, STEP_KEEP, touch};
+use crate::exec::{
+    COND_ALWAYS, COND_STATUS, Op, ST_CLEAR, ST_POP, ST_PUSH, STEP_KEEP, Y_D, Y_F, Y_PC, Y_R, touch,
+};
 use cranelift_codegen::ir::condcodes::IntCC;
 use cranelift_codegen::ir::{
     AbiParam, BlockArg, InstBuilder, MemFlagsData, UserFuncName, Value, types,
@@ -41,6 +43,7 @@ use isa::am2901::{Destination, Function, Load};
 use isa::am2910::ADDRESS_MASK;
 use isa::microword::{DSource, Linkage, MICROSTORE_WORDS, YDest};
 use std::mem::offset_of;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// What a compiled block reads and writes, filled by the fast loop for one call.
 #[repr(C)]
@@ -77,6 +80,12 @@ pub(crate) struct State {
     pub live: u32,
     /// The Am2910's register.
     pub reg: u32,
+    /// The Am2910's stack pointer (words on the stack).
+    pub sp: u32,
+    /// Its depth (5 or 9).
+    pub depth: u32,
+    /// Its stack (`MAX_STACK_DEPTH` words; the first `sp` hold values).
+    pub stack: *mut u16,
     /// Cycles the call may run (to the end of the fast loop's segment); it enters a block only
     /// when the budget holds all of it.
     pub budget: u64,
@@ -128,35 +137,113 @@ impl Compiled {
     /// and takes the scalars back afterwards.
     #[inline]
     pub(crate) fn call(&self, state: &mut State) -> u64 {
-        // SAFETY: `code` was compiled by `Jit::compile` for this machine's block and is alive
-        // while its `Jit` is (the caller holds it); it reads and writes only through the
+        // SAFETY: `code` was compiled by `Code::compile` for this machine's words (the key of
+        // its `Shared` is all of them) and stays alive while the machine's `Jit` holds that
+        // `Shared` (`Jit::clear` drops the local copies with it, and the caller got this copy
+        // from the `Jit` it holds for the call). The code reads and writes only through the
         // pointers of `state`, within the sizes `State` documents, which the caller
         // (`Core::run_compiled`) derives from live `&mut`/`&` borrows it holds for the call, and
         // only at indexes the code masks or proves in range (registers and joints are constants
         // below 16 and 6, the scratchpad index is `imm & 0xFF`, a lookup index is reduced
-        // modulo the turn, which is every loaded table's length, `Machine::set_table`).
+        // modulo the turn, which is every loaded table's length, `Machine::set_table`; a
+        // socket's pointer is read only for a table the key says is loaded).
         unsafe { (self.code)(state) }
     }
 }
 
-/// Where the compiled code of one machine lives.
-pub(crate) struct Jit {
+/// Compiled code for one program: machines that run the same words on the same board share it
+/// (the suite makes a machine per job; without this each would compile the same blocks again).
+///
+/// The key is everything the compiled code depends on: every word as the fast loop decoded it
+/// (with its breakpoint and mark flags), the counts per turn and which sockets hold tables.
+/// Machines hold it through an `Arc`, and [`RECENT`] keeps the last few alive between
+/// machines; the module's memory is freed when the last holder drops it.
+struct Shared {
+    key: Vec<u8>,
+    inner: Mutex<Code>,
+}
+
+/// A module and the functions in it.
+struct Code {
     module: Option<JITModule>,
     ctx: cranelift_codegen::Context,
     fctx: FunctionBuilderContext,
-    /// Per address: the compiled block there.
-    compiled: Box<[Option<Compiled>]>,
-    /// Per address: whole entries of the block there so far (saturating; [`NEVER`] when it
-    /// cannot be compiled).
+    /// Per address: the compiled block there, or `Err` when it cannot be compiled.
+    compiled: Box<[Option<Result<Compiled, ()>>]>,
+}
+
+impl Drop for Code {
+    fn drop(&mut self) {
+        self.compiled.fill(None);
+        if let Some(module) = self.module.take() {
+            // SAFETY: the pointers into this module's code live in `compiled`, just cleared,
+            // and in the `Jit::local` tables of machines, each of which holds an `Arc` of the
+            // `Shared` that owns this `Code`: the last one is gone when this runs, so no
+            // pointer into the module is left and nothing runs its code.
+            unsafe { module.free_memory() };
+        }
+    }
+}
+
+/// How many programs' code stays alive when no machine holds it.
+const RECENT_PROGRAMS: usize = 4;
+
+/// The programs compiled most recently (the last is the newest).
+static RECENT: Mutex<Vec<Arc<Shared>>> = Mutex::new(Vec::new());
+
+/// The shared code for `key`: a recent one with the same key, else a new one.
+fn shared_for(key: Vec<u8>) -> Option<Arc<Shared>> {
+    let mut recent = RECENT.lock().unwrap_or_else(PoisonError::into_inner);
+    if let Some(i) = recent.iter().position(|s| s.key == key) {
+        let s = recent.remove(i);
+        recent.push(Arc::clone(&s));
+        return Some(s);
+    }
+    let s = Arc::new(Shared {
+        key,
+        inner: Mutex::new(Code {
+            module: Some(new_module()?),
+            ctx: cranelift_codegen::Context::new(),
+            fctx: FunctionBuilderContext::new(),
+            compiled: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
+        }),
+    });
+    if recent.len() >= RECENT_PROGRAMS {
+        recent.remove(0);
+    }
+    recent.push(Arc::clone(&s));
+    Some(s)
+}
+
+/// The key of the machine's compiled code (see [`Shared`]).
+fn program_key(program: &Program<'_>, turn: u32) -> Vec<u8> {
+    use std::fmt::Write;
+    let mut key = String::with_capacity(MICROSTORE_WORDS * 256);
+    let _ = write!(key, "{turn} {:?}", program.loaded);
+    for op in program.ops.iter() {
+        // Every field of the word (its kernels are functions of its control, the same in every
+        // machine of the process).
+        let _ = write!(key, "|{op:?}");
+    }
+    key.into_bytes()
+}
+
+/// A machine's JIT: its own table of the compiled blocks it has met and its hit counts, over the
+/// code it shares with the machines of the same program.
+pub(crate) struct Jit {
+    shared: Option<Arc<Shared>>,
+    /// Per address: the compiled block there, as far as this machine knows.
+    local: Box<[Option<Compiled>]>,
+    /// Per address: whole entries of the block there so far ([`NEVER`] when it cannot be
+    /// compiled).
     hits: Box<[u32]>,
     threshold: u32,
-    /// Counts per turn and the reduction's constants (`fast::Modulus`).
+    /// Counts per turn.
     turn: u32,
-    /// Functions compiled over the machine's life (tests read it).
+    /// Blocks this machine compiled itself (not found compiled by another machine).
     pub blocks_compiled: u64,
-    /// Calls of compiled blocks (tests read it).
+    /// Calls of compiled blocks.
     pub calls: u64,
-    functions: u32,
 }
 
 /// `Jit::hits`: never compiled.
@@ -172,19 +259,6 @@ impl core::fmt::Debug for Jit {
     }
 }
 
-impl Drop for Jit {
-    fn drop(&mut self) {
-        self.compiled.fill(None);
-        if let Some(module) = self.module.take() {
-            // SAFETY: every pointer into this module's code is in `compiled`, which was just
-            // cleared and is not reachable from anywhere else (`Compiled` copies live only
-            // inside one `run_fast` call, which holds the `Jit` borrowed), and nothing runs
-            // the code now: `drop` has the `Jit` to itself.
-            unsafe { module.free_memory() };
-        }
-    }
-}
-
 /// Whether the JIT can run a machine of this datapath and table latency.
 pub(crate) fn supported(mask: u32, latency: u32) -> bool {
     mask == u32::MAX && latency == 2 && cfg!(target_pointer_width = "64")
@@ -194,37 +268,28 @@ impl Jit {
     /// A JIT for a machine with `turn` counts per turn, compiling blocks after `threshold`
     /// whole entries; `None` where the host has no Cranelift backend.
     pub(crate) fn new(turn: u32, threshold: u32) -> Option<Jit> {
+        cranelift_native::builder().ok()?;
         Some(Jit {
-            module: Some(new_module()?),
-            ctx: cranelift_codegen::Context::new(),
-            fctx: FunctionBuilderContext::new(),
-            compiled: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
+            shared: None,
+            local: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
             hits: vec![0; MICROSTORE_WORDS].into_boxed_slice(),
             threshold,
             turn,
             blocks_compiled: 0,
             calls: 0,
-            functions: 0,
         })
     }
 
-    /// Forgets every compiled block and frees their code (the blocks changed).
+    /// Forgets every compiled block (the blocks changed): the next hot block finds the code
+    /// for the machine's words as they are now.
     pub(crate) fn clear(&mut self) {
-        self.compiled.fill(None);
+        self.local.fill(None);
         self.hits.fill(0);
-        if self.functions > 0 {
-            if let Some(module) = self.module.take() {
-                // SAFETY: as in `drop`: the only pointers into the module were in `compiled`,
-                // just cleared, and no compiled code runs while `clear` has `&mut self`.
-                unsafe { module.free_memory() };
-            }
-            self.module = new_module();
-            self.functions = 0;
-        }
+        self.shared = None;
     }
 
     /// The compiled block at `address`, counting this whole entry of its (interpreted) block
-    /// `words` and compiling it when it has become hot.
+    /// `words` and compiling it (or finding it compiled) when it has become hot.
     #[inline]
     pub(crate) fn lookup(
         &mut self,
@@ -233,7 +298,7 @@ impl Jit {
         program: &Program<'_>,
     ) -> Option<Compiled> {
         let a = address & (MICROSTORE_WORDS - 1);
-        if let Some(c) = self.compiled[a] {
+        if let Some(c) = self.local[a] {
             self.calls += 1;
             return Some(c);
         }
@@ -253,15 +318,27 @@ impl Jit {
     fn compile_at(&mut self, a: usize, words: &[Op], program: &Program<'_>) -> Option<Compiled> {
         // An idle word stays with the fast loop, which fast-forwards it.
         let idle = words.last().is_some_and(|w| w.touches & extra::IDLE != 0);
-        let compiled = if idle {
+        let found = if idle {
             None
         } else {
-            self.compile(words, program)
+            if self.shared.is_none() {
+                self.shared = shared_for(program_key(program, self.turn));
+            }
+            let shared = self.shared.as_ref()?;
+            let mut code = shared.inner.lock().unwrap_or_else(PoisonError::into_inner);
+            match code.compiled[a] {
+                Some(found) => found.ok(),
+                None => {
+                    let made = code.compile(words, program, self.turn);
+                    code.compiled[a] = Some(made.ok_or(()));
+                    self.blocks_compiled += u64::from(made.is_some());
+                    made
+                }
+            }
         };
-        match compiled {
+        match found {
             Some(c) => {
-                self.compiled[a] = Some(c);
-                self.blocks_compiled += 1;
+                self.local[a] = Some(c);
                 self.calls += 1;
                 Some(c)
             }
@@ -271,9 +348,12 @@ impl Jit {
             }
         }
     }
+}
 
-    /// Compiles one block; `None` when Cranelift refuses it (the block stays interpreted).
-    fn compile(&mut self, words: &[Op], program: &Program<'_>) -> Option<Compiled> {
+impl Code {
+    /// Compiles one block (and the blocks it leads to); `None` when Cranelift refuses it (the
+    /// block stays interpreted).
+    fn compile(&mut self, words: &[Op], program: &Program<'_>, turn: u32) -> Option<Compiled> {
         let module = self.module.as_mut()?;
         let ptr = module.target_config().pointer_type();
         self.ctx.clear();
@@ -291,20 +371,14 @@ impl Jit {
             let b = FunctionBuilder::new(&mut self.ctx.func, &mut self.fctx);
             let first = words.first()?;
             let marked = first.touches & touch::MARK != 0;
-            Emitter::new(b, ptr, self.turn, program, first.address, words.len() as u64, marked)
+            Emitter::new(b, ptr, turn, program, first.address, words.len() as u64, marked)
                 .function(words, frontend);
         }
         let defined = module.define_function(id, &mut self.ctx);
-        if let Ok(dir) = std::env::var("EMU_JIT_DUMP") {
-            if let Some(code) = self.ctx.compiled_code() {
-                let _ = std::fs::write(format!("{dir}/fn{}.bin", id.as_u32()), code.code_buffer());
-            }
-        }
         module.clear_context(&mut self.ctx);
         defined.ok()?;
         module.finalize_definitions().ok()?;
         let code = module.get_finalized_function(id);
-        self.functions += 1;
         // SAFETY: `code` is the entry of the function just defined with signature `sig`:
         // one pointer argument and an i64 result in the host's default calling convention,
         // which is `extern "C"`'s.
@@ -318,6 +392,8 @@ impl Jit {
 fn new_module() -> Option<JITModule> {
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").ok()?;
+    // The verifier costs a good part of the compile time; the property tests run the code.
+    flags.set("enable_verifier", "false").ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
     let isa = cranelift_native::builder()
@@ -374,6 +450,8 @@ struct Emitter<'f, 'p> {
     busy: Variable,
     live: Variable,
     reg: Variable,
+    /// The Am2910's stack pointer.
+    sp: Variable,
     /// Cycles executed before the loop header was last entered.
     base: Variable,
     pipe: PipeKnown,
@@ -418,6 +496,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let busy = b.declare_var(types::I32);
         let live = b.declare_var(types::I32);
         let reg = b.declare_var(types::I32);
+        let sp = b.declare_var(types::I32);
         let base = b.declare_var(types::I64);
         let exit = b.create_block();
         let header = b.create_block();
@@ -442,6 +521,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             busy,
             live,
             reg,
+            sp,
             base,
             pipe: PipeKnown::UNKNOWN,
             exit,
@@ -478,6 +558,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             (self.busy, offset_of!(State, busy)),
             (self.live, offset_of!(State, live)),
             (self.reg, offset_of!(State, reg)),
+            (self.sp, offset_of!(State, sp)),
         ] {
             let v = self.field(types::I32, off);
             self.b.def_var(var, v);
@@ -502,6 +583,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             (self.busy, offset_of!(State, busy)),
             (self.live, offset_of!(State, live)),
             (self.reg, offset_of!(State, reg)),
+            (self.sp, offset_of!(State, sp)),
         ] {
             let v = self.b.use_var(var);
             self.set_field(v, off);
@@ -528,9 +610,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// the entry block and the budget holds it whole, into the block at `next` compiled here
     /// when there is room and the budget holds it, else back to the fast loop.
     fn transfer(&mut self, next: u16, k: u64, depth: u32) {
-        if self.root_marked {
-            // The fast loop records a marked word's events at its dispatch: it sees every
-            // transfer from one.
+        if self.root_marked && next == self.root {
+            // The fast loop records a marked word's events at its dispatch: the word runs once
+            // a call (the loop records its leaving when the call went on past it).
             self.leave(LEFT | u64::from(next) << 16, k);
             return;
         }
@@ -538,6 +620,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let done = self.b.ins().iadd_imm_s(base, k as i64);
         let left = self.b.ins().isub(self.budget, done);
         if next == self.root {
+            // Back to the entry block: again when the budget holds it whole.
             let whole = self
                 .b
                 .ins()
@@ -662,16 +745,148 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.transfer_cases(case, &targets, k, depth, strobe);
             }
             Exit::Sequencer => {
-                // The fast loop runs the Am2910 (the stack): the condition goes back with the
-                // word's address.
                 let pass = self.pass(last, sr);
                 self.datapath(last, sr);
-                let pass = self.b.ins().uextend(types::I64, pass);
-                let pass = self.b.ins().ishl_imm_s(pass, 8);
-                let code = self
-                    .b
-                    .ins()
-                    .bor_imm_u(pass, (END | u64::from(last.address) << 16) as i64);
+                self.sequencer(last, pass, k, depth, strobe);
+            }
+        }
+    }
+
+    /// The Am2910 in full for a block's last word (`Core::sequence`) after its datapath, with
+    /// `pass` its condition: Table I's action by case, each case with its action a constant.
+    /// A case that would raise one of the data sheet's events (a push on the full stack, a pop
+    /// or a read of the empty stack) goes back to the fast loop before the sequencer's edge:
+    /// the loop runs it, counting the event.
+    fn sequencer(&mut self, last: &Op, pass: Value, k: u64, depth: u32, strobe: bool) {
+        let reg = self.b.use_var(self.reg);
+        let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
+        let pass32 = self.b.ins().uextend(types::I32, pass);
+        let pass2 = self.b.ins().ishl_imm_s(pass32, 1);
+        let zero32 = self.b.ins().uextend(types::I32, zero);
+        let index = self.b.ins().bor(pass2, zero32);
+        // The distinct actions, each with the cases that take it.
+        let mut actions: Vec<u8> = Vec::new();
+        for &a in &last.actions {
+            if !actions.contains(&a) {
+                actions.push(a);
+            }
+        }
+        let saved = self.pipe;
+        for (n, &action) in actions.iter().enumerate() {
+            self.pipe = saved;
+            let here = self.b.create_block();
+            if n + 1 < actions.len() {
+                let other = self.b.create_block();
+                let mut hit: Option<Value> = None;
+                for (case, &a) in last.actions.iter().enumerate() {
+                    if a == action {
+                        let is = self.b.ins().icmp_imm_s(IntCC::Equal, index, case as i64);
+                        hit = Some(match hit {
+                            Some(h) => self.b.ins().bor(h, is),
+                            None => is,
+                        });
+                    }
+                }
+                let hit = hit.unwrap_or_else(|| unreachable!("an action has a case"));
+                self.b.ins().brif(hit, here, &[], other, &[]);
+                self.b.switch_to_block(here);
+                self.action(last, action, pass, k, depth, strobe);
+                self.b.switch_to_block(other);
+            } else {
+                self.b.ins().jump(here, &[]);
+                self.b.switch_to_block(here);
+                self.action(last, action, pass, k, depth, strobe);
+            }
+        }
+    }
+
+    /// One Table I action (packed as in `exec`) of a block's last word.
+    fn action(&mut self, last: &Op, action: u8, pass: Value, k: u64, depth: u32, strobe: bool) {
+        let upc = (last.address + 1) & ADDRESS_MASK;
+        let sp = self.b.use_var(self.sp);
+        let stack_op = (action >> 3) & 3;
+        // The checks for the events: any of them hands the edge to the fast loop.
+        let mut fine: Option<Value> = None;
+        let mut need = |b: &mut FunctionBuilder<'_>, v: Value| {
+            fine = Some(match fine {
+                Some(f) => b.ins().band(f, v),
+                None => v,
+            });
+        };
+        if action & 7 == Y_F || stack_op == ST_POP {
+            let v = self.b.ins().icmp_imm_s(IntCC::NotEqual, sp, 0);
+            need(&mut self.b, v);
+        }
+        if stack_op == ST_PUSH {
+            let limit = self.field(types::I32, offset_of!(State, depth));
+            let v = self.b.ins().icmp(IntCC::UnsignedLessThan, sp, limit);
+            need(&mut self.b, v);
+        }
+        if let Some(fine) = fine {
+            let go = self.b.create_block();
+            let back = self.b.create_block();
+            self.b.ins().brif(fine, go, &[], back, &[]);
+            self.b.switch_to_block(back);
+            self.end(last, pass, k);
+            self.b.switch_to_block(go);
+        }
+        let stack = self.pointer(offset_of!(State, stack));
+        // Y, from the state before the edge.
+        let reg = self.b.use_var(self.reg);
+        let y: Result<u16, Value> = match action & 7 {
+            Y_PC => Ok(upc),
+            Y_D => Ok(last.seq_d),
+            Y_R => Err(reg),
+            Y_F => {
+                let top = self.b.ins().iadd_imm_s(sp, -1);
+                let top = self.b.ins().uextend(self.ptr, top);
+                let at = self.b.ins().ishl_imm_s(top, 1);
+                let at = self.b.ins().iadd(stack, at);
+                let word = self.b.ins().load(types::I16, mem(), at, 0);
+                Err(self.b.ins().uextend(types::I32, word))
+            }
+            _ => Ok(0),
+        };
+        match stack_op {
+            ST_PUSH => {
+                let new = self.b.ins().iadd_imm_s(sp, 1);
+                let at = self.b.ins().uextend(self.ptr, sp);
+                let at = self.b.ins().ishl_imm_s(at, 1);
+                let at = self.b.ins().iadd(stack, at);
+                let v = self.b.ins().iconst(types::I16, i64::from(upc));
+                self.b.ins().store(mem(), v, at, 0);
+                self.b.def_var(self.sp, new);
+            }
+            ST_POP => {
+                let new = self.b.ins().iadd_imm_s(sp, -1);
+                self.b.def_var(self.sp, new);
+            }
+            ST_CLEAR => {
+                let new = self.c32(0);
+                self.b.def_var(self.sp, new);
+            }
+            _ => {}
+        }
+        match action >> 5 {
+            crate::exec::REG_LOAD => {
+                let v = self.c32(u32::from(last.seq_d));
+                self.b.def_var(self.reg, v);
+            }
+            crate::exec::REG_DEC => {
+                let dec = self.b.ins().iadd_imm_s(reg, -1);
+                let dec = self.b.ins().band_imm_s(dec, i64::from(ADDRESS_MASK));
+                self.b.def_var(self.reg, dec);
+            }
+            _ => {}
+        }
+        match y {
+            Ok(next) => self.go(next, k, depth, strobe),
+            Err(next) => {
+                // A next address from the register or the stack: the fast loop goes on there.
+                let flags = if strobe { LEFT | STROBE } else { LEFT };
+                let next = self.b.ins().uextend(types::I64, next);
+                let next = self.b.ins().ishl_imm_s(next, 16);
+                let code = self.b.ins().bor_imm_u(next, flags as i64);
                 let base = self.b.use_var(self.base);
                 let done = self.b.ins().iadd_imm_s(base, k as i64);
                 self.b
@@ -679,6 +894,22 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(done)]);
             }
         }
+    }
+
+    /// Back to the fast loop before the Am2910's edge of the last word (`k` words done), which
+    /// the loop runs (the condition goes back with the word's address).
+    fn end(&mut self, last: &Op, pass: Value, k: u64) {
+        let pass = self.b.ins().uextend(types::I64, pass);
+        let pass = self.b.ins().ishl_imm_s(pass, 8);
+        let code = self
+            .b
+            .ins()
+            .bor_imm_u(pass, (END | u64::from(last.address) << 16) as i64);
+        let base = self.b.use_var(self.base);
+        let done = self.b.ins().iadd_imm_s(base, k as i64);
+        self.b
+            .ins()
+            .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(done)]);
     }
 
     /// The condition (0 or 1, i8) of a word from the status register `sr` before its edge and
