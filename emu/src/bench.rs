@@ -129,6 +129,11 @@ pub fn workload_table() -> Vec<i32> {
 
 /// The benchmark machine at power-on.
 pub fn workload_machine() -> Machine {
+    workload_machine_with(Options::default())
+}
+
+/// The benchmark machine at power-on with these options (`uemu bench --no-jit`).
+pub fn workload_machine_with(options: Options) -> Machine {
     let b = workload();
     let config = MachineConfig {
         counts_per_turn: BENCH_COUNTS,
@@ -136,7 +141,7 @@ pub fn workload_machine() -> Machine {
     };
     let program = Program::new(b.image(), Some(b.symbols()));
     // The configuration and the table are fixed and valid.
-    let mut m = Machine::new(config, program, Options::default()).expect("benchmark configuration");
+    let mut m = Machine::new(config, program, options).expect("benchmark configuration");
     m.set_table(1, workload_table()).expect("benchmark table");
     m
 }
@@ -159,7 +164,12 @@ impl Measurement {
 
 /// Runs the workload for `cycles` cycles with tracing off.
 pub fn run_untraced(cycles: u64) -> Measurement {
-    let mut m = workload_machine();
+    run_untraced_with(cycles, Options::default())
+}
+
+/// The same with these options.
+pub fn run_untraced_with(cycles: u64, options: Options) -> Measurement {
+    let mut m = workload_machine_with(options);
     let t = Instant::now();
     m.run(&mut (), &mut (), RunLimits::until(cycles));
     Measurement {
@@ -213,10 +223,20 @@ pub fn run_report(
     trace_cycles: u64,
     trace_path: &std::path::Path,
 ) -> std::io::Result<Report> {
+    run_report_with(cycles, trace_cycles, trace_path, Options::default())
+}
+
+/// [`run_report`] with these options for the untraced runs (`uemu bench --no-jit`).
+pub fn run_report_with(
+    cycles: u64,
+    trace_cycles: u64,
+    trace_path: &std::path::Path,
+    options: Options,
+) -> std::io::Result<Report> {
     let start = peak_rss_kib();
-    let short = run_untraced(cycles / 100);
+    let short = run_untraced_with(cycles / 100, options);
     let after_short = peak_rss_kib();
-    let long = run_untraced(cycles);
+    let long = run_untraced_with(cycles, options);
     let after_long = peak_rss_kib();
     let file = std::fs::File::create(trace_path)?;
     let out = std::io::BufWriter::with_capacity(1 << 20, file);

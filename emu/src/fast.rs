@@ -319,7 +319,10 @@ impl Core<'_> {
             done: 0,
         };
         let outcome = block.call(&mut state);
-        debug_assert!(state.done >= 1 && state.done <= budget, "the compiled block's budget");
+        debug_assert!(
+            state.done >= 1 && state.done <= budget,
+            "the compiled block's budget"
+        );
         self.sr = state.sr as u8;
         self.data = state.data;
         self.table_busy = state.busy;
@@ -623,7 +626,7 @@ impl Machine {
         for (l, words) in loaded.iter_mut().zip(sockets) {
             *l = !words.is_empty();
         }
-        let program = crate::jit::Program { ops, loaded };
+        let program = crate::jit::Program::new(ops, loaded);
         let mut core = Core {
             alu,
             tables,
@@ -712,8 +715,7 @@ impl Machine {
                             core.upc = (pc + 1) & ADDRESS_MASK;
                             if let Some(event) = strobe.take() {
                                 idle_loops = 0;
-                                if deliver(&mut marks.events, observer, host, &event)
-                                    == Flow::Pause
+                                if deliver(&mut marks.events, observer, host, &event) == Flow::Pause
                                 {
                                     exit = FastExit::Paused;
                                     stopped = true;
@@ -748,7 +750,9 @@ impl Machine {
                                 cycle += 1;
                                 match (case >> 16) & 3 {
                                     REG_LOAD_U32 => core.reg = op.seq_d,
-                                    REG_DEC_U32 => core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK,
+                                    REG_DEC_U32 => {
+                                        core.reg = core.reg.wrapping_sub(1) & ADDRESS_MASK
+                                    }
                                     _ => {}
                                 }
                                 if case & block::FOLLOW == 0 {

@@ -215,17 +215,99 @@ fn shared_for(key: Vec<u8>) -> Option<Arc<Shared>> {
     Some(s)
 }
 
-/// The key of the machine's compiled code (see [`Shared`]).
+/// The key of the machine's compiled code (see [`Shared`]): the counts per turn, the loaded
+/// sockets and every field of every word but its block-only ones (`address`, `exit`, which a
+/// block sets on its copies); its kernels are functions of its control, the same in every
+/// machine of the process.
 fn program_key(program: &Program<'_>, turn: u32) -> Vec<u8> {
-    use std::fmt::Write;
-    let mut key = String::with_capacity(MICROSTORE_WORDS * 256);
-    let _ = write!(key, "{turn} {:?}", program.loaded);
+    let mut key = Vec::with_capacity(MICROSTORE_WORDS * 64 + 32);
+    key.extend_from_slice(&turn.to_le_bytes());
+    key.extend(program.loaded.map(u8::from));
     for op in program.ops.iter() {
-        // Every field of the word (its kernels are functions of its control, the same in every
-        // machine of the process).
-        let _ = write!(key, "|{op:?}");
+        let Op {
+            touches,
+            kernel,
+            kernel_flags,
+            wide,
+            ctl,
+            d_const,
+            dsrc,
+            imm,
+            shift,
+            seq,
+            cc,
+            pol,
+            rld_n,
+            ba,
+            seq_d,
+            ydst,
+            tab,
+            tp,
+            tq,
+            ts,
+            tc,
+            tk,
+            index_offset,
+            index_negate,
+            stj,
+            stm,
+            lev,
+            stb,
+            step_joint,
+            step_err,
+            step_lever,
+            cond_mode,
+            cond_table,
+            live_pass,
+            cn_table,
+            actions,
+            address: _,
+            exit: _,
+        } = *op;
+        key.extend_from_slice(&touches.to_le_bytes());
+        key.extend_from_slice(&(kernel as usize).to_le_bytes());
+        key.extend_from_slice(&(kernel_flags as usize).to_le_bytes());
+        key.extend_from_slice(&[
+            u8::from(wide),
+            ctl.src.code(),
+            ctl.func.code(),
+            ctl.dst.code(),
+            ctl.a,
+            ctl.b,
+            dsrc as u8,
+            shift as u8,
+            seq as u8,
+            cc as u8,
+            pol as u8,
+            u8::from(rld_n),
+            ydst as u8,
+            tab,
+            tp as u8,
+            tq as u8,
+            ts as u8,
+            tc as u8,
+            tk,
+            stj as u8,
+            stm as u8,
+            lev as u8,
+            stb as u8,
+            step_joint,
+            cond_mode,
+            u8::from(live_pass),
+            cn_table,
+        ]);
+        key.extend_from_slice(&d_const.to_le_bytes());
+        key.extend_from_slice(&imm.to_le_bytes());
+        key.extend_from_slice(&ba.to_le_bytes());
+        key.extend_from_slice(&seq_d.to_le_bytes());
+        key.extend_from_slice(&index_offset.to_le_bytes());
+        key.extend_from_slice(&index_negate.to_le_bytes());
+        key.extend_from_slice(&cond_table.to_le_bytes());
+        key.extend(step_err.map(|v| v as u8));
+        key.extend(step_lever.map(|v| v as u8));
+        key.extend_from_slice(&actions);
     }
-    key.into_bytes()
+    key
 }
 
 /// A machine's JIT: its own table of the compiled blocks it has met and its hit counts, over the
@@ -245,6 +327,9 @@ pub(crate) struct Jit {
     /// Calls of compiled blocks.
     pub calls: u64,
 }
+
+/// `Jit::hits` at which a block looks for code another machine compiled.
+const SHARED_PROBE: u32 = 16;
 
 /// `Jit::hits`: never compiled.
 const NEVER: u32 = u32::MAX;
@@ -307,7 +392,9 @@ impl Jit {
             return None;
         }
         *hits += 1;
-        if *hits < self.threshold {
+        // Early, a block may find its code compiled by another machine of the same program;
+        // it compiles once it is hot.
+        if *hits != SHARED_PROBE && *hits < self.threshold {
             return None;
         }
         self.compile_at(a, words, program)
@@ -328,6 +415,7 @@ impl Jit {
             let mut code = shared.inner.lock().unwrap_or_else(PoisonError::into_inner);
             match code.compiled[a] {
                 Some(found) => found.ok(),
+                None if self.hits[a] < self.threshold => return None,
                 None => {
                     let made = code.compile(words, program, self.turn);
                     code.compiled[a] = Some(made.ok_or(()));
@@ -371,8 +459,16 @@ impl Code {
             let b = FunctionBuilder::new(&mut self.ctx.func, &mut self.fctx);
             let first = words.first()?;
             let marked = first.touches & touch::MARK != 0;
-            Emitter::new(b, ptr, turn, program, first.address, words.len() as u64, marked)
-                .function(words, frontend);
+            Emitter::new(
+                b,
+                ptr,
+                turn,
+                program,
+                first.address,
+                words.len() as u64,
+                marked,
+            )
+            .function(words, frontend);
         }
         let defined = module.define_function(id, &mut self.ctx);
         module.clear_context(&mut self.ctx);
@@ -424,8 +520,8 @@ impl PipeKnown {
 
 /// The most words one function holds (the entry block and the blocks compiled into it after
 /// its guards and its end), and how deep blocks are nested in it.
-const REGION_WORDS: usize = 192;
-const REGION_DEPTH: u32 = 3;
+const REGION_WORDS: usize = 128;
+const REGION_DEPTH: u32 = 2;
 
 /// What the compiler needs of the machine to compile the blocks that follow a block.
 pub(crate) struct Program<'p> {
@@ -433,6 +529,31 @@ pub(crate) struct Program<'p> {
     pub ops: &'p [Op; MICROSTORE_WORDS],
     /// Whether table `tab` is plugged in, by number.
     pub loaded: [bool; 16],
+    /// The values the program loads the Am2910's register with (its words' D where Table I or
+    /// `rld` loads it), when there are at most four.
+    pub register_loads: Vec<u16>,
+}
+
+impl<'p> Program<'p> {
+    /// The program of a machine's words and sockets.
+    pub(crate) fn new(ops: &'p [Op; MICROSTORE_WORDS], loaded: [bool; 16]) -> Program<'p> {
+        let mut register_loads = Vec::new();
+        for op in ops.iter() {
+            let loads = op.touches & touch::UNPROGRAMMED == 0
+                && op.actions.iter().any(|&a| a >> 5 == crate::exec::REG_LOAD);
+            if loads && !register_loads.contains(&op.seq_d) {
+                register_loads.push(op.seq_d);
+            }
+        }
+        if register_loads.len() > 4 {
+            register_loads.clear();
+        }
+        Program {
+            ops,
+            loaded,
+            register_loads,
+        }
+    }
 }
 
 /// The IR of one block and the blocks it leads to.
@@ -489,6 +610,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let entry = b.create_block();
         b.append_block_params_for_function_params(entry);
         b.switch_to_block(entry);
+        b.seal_block(entry);
         let st = b.block_params(entry)[0];
         let sr = b.declare_var(types::I32);
         let data = b.declare_var(types::I32);
@@ -532,6 +654,13 @@ impl<'f, 'p> Emitter<'f, 'p> {
             program,
             emitted: 0,
         }
+    }
+
+    /// Switches to a block whose one predecessor has branched to it: sealed at once, so the
+    /// frontend looks variables up without placeholders.
+    fn enter(&mut self, block: cranelift_codegen::ir::Block) {
+        self.b.switch_to_block(block);
+        self.b.seal_block(block);
     }
 
     fn field(&mut self, ty: types::Type, offset: usize) -> Value {
@@ -621,17 +750,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let left = self.b.ins().isub(self.budget, done);
         if next == self.root {
             // Back to the entry block: again when the budget holds it whole.
-            let whole = self
-                .b
-                .ins()
-                .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, self.root_len as i64);
+            let whole = self.b.ins().icmp_imm_u(
+                IntCC::UnsignedGreaterThanOrEqual,
+                left,
+                self.root_len as i64,
+            );
             let again = self.b.create_block();
             let out = self.b.create_block();
             self.b.ins().brif(whole, again, &[], out, &[]);
-            self.b.switch_to_block(again);
+            self.enter(again);
             self.b.def_var(self.base, done);
             self.b.ins().jump(self.header, &[]);
-            self.b.switch_to_block(out);
+            self.enter(out);
             self.leave(LEFT | u64::from(next) << 16, k);
             return;
         }
@@ -644,16 +774,16 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.leave(LEFT | u64::from(next) << 16, k);
             return;
         };
-        let whole = self
-            .b
-            .ins()
-            .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, words.len() as i64);
+        let whole =
+            self.b
+                .ins()
+                .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, words.len() as i64);
         let go = self.b.create_block();
         let out = self.b.create_block();
         self.b.ins().brif(whole, go, &[], out, &[]);
-        self.b.switch_to_block(out);
+        self.enter(out);
         self.leave(LEFT | u64::from(next) << 16, k);
-        self.b.switch_to_block(go);
+        self.enter(go);
         self.path(&words, k, depth + 1);
     }
 
@@ -676,9 +806,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let here = self.b.create_block();
                 let other = self.b.create_block();
                 self.b.ins().brif(is, here, &[], other, &[]);
-                self.b.switch_to_block(here);
+                self.enter(here);
                 self.go(t, k, depth, strobe);
-                self.b.switch_to_block(other);
+                self.enter(other);
             }
         }
     }
@@ -720,11 +850,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let stay = self.b.create_block();
                 let off = self.b.create_block();
                 self.b.ins().brif(follow, stay, &[], off, &[]);
-                self.b.switch_to_block(off);
+                self.enter(off);
                 let saved = self.pipe;
                 self.transfer_cases(case, &targets, k0 + i as u64 + 1, depth, false);
                 self.pipe = saved;
-                self.b.switch_to_block(stay);
+                self.enter(stay);
             } else {
                 self.datapath(op, sr);
             }
@@ -789,12 +919,12 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 }
                 let hit = hit.unwrap_or_else(|| unreachable!("an action has a case"));
                 self.b.ins().brif(hit, here, &[], other, &[]);
-                self.b.switch_to_block(here);
+                self.enter(here);
                 self.action(last, action, pass, k, depth, strobe);
-                self.b.switch_to_block(other);
+                self.enter(other);
             } else {
                 self.b.ins().jump(here, &[]);
-                self.b.switch_to_block(here);
+                self.enter(here);
                 self.action(last, action, pass, k, depth, strobe);
             }
         }
@@ -826,9 +956,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let go = self.b.create_block();
             let back = self.b.create_block();
             self.b.ins().brif(fine, go, &[], back, &[]);
-            self.b.switch_to_block(back);
+            self.enter(back);
             self.end(last, pass, k);
-            self.b.switch_to_block(go);
+            self.enter(go);
         }
         let stack = self.pointer(offset_of!(State, stack));
         // Y, from the state before the edge.
@@ -879,21 +1009,47 @@ impl<'f, 'p> Emitter<'f, 'p> {
             }
             _ => {}
         }
+        // The register's value as a next address is most often one the program loads it with
+        // (a subroutine's address for JSRP, a loop's start for JRP): those go on in the code.
+        let candidates = if action & 7 == Y_R && !strobe {
+            self.program.register_loads.clone()
+        } else {
+            Vec::new()
+        };
         match y {
             Ok(next) => self.go(next, k, depth, strobe),
+            Err(next) if !candidates.is_empty() => {
+                let saved = self.pipe;
+                for &t in &candidates {
+                    self.pipe = saved;
+                    let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
+                    let here = self.b.create_block();
+                    let other = self.b.create_block();
+                    self.b.ins().brif(is, here, &[], other, &[]);
+                    self.enter(here);
+                    self.go(t, k, depth, strobe);
+                    self.enter(other);
+                }
+                self.pipe = saved;
+                self.leave_to(next, k, LEFT);
+            }
             Err(next) => {
-                // A next address from the register or the stack: the fast loop goes on there.
                 let flags = if strobe { LEFT | STROBE } else { LEFT };
-                let next = self.b.ins().uextend(types::I64, next);
-                let next = self.b.ins().ishl_imm_s(next, 16);
-                let code = self.b.ins().bor_imm_u(next, flags as i64);
-                let base = self.b.use_var(self.base);
-                let done = self.b.ins().iadd_imm_s(base, k as i64);
-                self.b
-                    .ins()
-                    .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(done)]);
+                self.leave_to(next, k, flags);
             }
         }
+    }
+
+    /// Leaves the function for a next address computed at run time, `k` words after the header.
+    fn leave_to(&mut self, next: Value, k: u64, flags: u64) {
+        let next = self.b.ins().uextend(types::I64, next);
+        let next = self.b.ins().ishl_imm_s(next, 16);
+        let code = self.b.ins().bor_imm_u(next, flags as i64);
+        let base = self.b.use_var(self.base);
+        let done = self.b.ins().iadd_imm_s(base, k as i64);
+        self.b
+            .ins()
+            .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(done)]);
     }
 
     /// Back to the fast loop before the Am2910's edge of the last word (`k` words done), which
@@ -960,10 +1116,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.b
                 .ins()
                 .icmp_imm_s(IntCC::Equal, action, i64::from(crate::exec::REG_LOAD));
-        let is_dec =
-            self.b
-                .ins()
-                .icmp_imm_s(IntCC::Equal, action, i64::from(crate::exec::REG_DEC));
+        let is_dec = self
+            .b
+            .ins()
+            .icmp_imm_s(IntCC::Equal, action, i64::from(crate::exec::REG_DEC));
         let r = self.b.ins().select(is_dec, dec, reg);
         let r = self.b.ins().select(is_load, loaded, r);
         self.b.def_var(self.reg, r);
@@ -1248,10 +1404,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let address = self.b.ins().band_imm_s(index, 0x000F_FFFF);
             let address = self.b.ins().uextend(types::I64, address);
             let stage = self.b.ins().bor(word64, address);
-            let stage = self
-                .b
-                .ins()
-                .bor_imm_s(stage, i64::from(op.tab & 15) << 24);
+            let stage = self.b.ins().bor_imm_s(stage, i64::from(op.tab & 15) << 24);
             self.b.def_var(self.sole, stage);
             let busy = self.c32(1);
             self.b.def_var(self.busy, busy);
@@ -1316,12 +1469,16 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let p = if tp == 0 {
             self.c32(0)
         } else {
-            self.b.ins().load(types::I32, fixed(), sums, (tp * 4) as i32)
+            self.b
+                .ins()
+                .load(types::I32, fixed(), sums, (tp * 4) as i32)
         };
         let q = if tq == 0 {
             self.c32(0)
         } else {
-            self.b.ins().load(types::I32, fixed(), sums, (tq * 4) as i32)
+            self.b
+                .ins()
+                .load(types::I32, fixed(), sums, (tq * 4) as i32)
         };
         let q = if op.index_negate != 0 {
             self.b.ins().ineg(q)
@@ -1333,7 +1490,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let k = self.b.ins().load(types::I32, fixed(), kp, (tk * 4) as i32);
         let v = self.b.ins().iadd(p, q);
         let v = self.b.ins().iadd(v, k);
-        let v = self.b.ins().iadd_imm_s(v, i64::from(op.index_offset as i32));
+        let v = self
+            .b
+            .ins()
+            .iadd_imm_s(v, i64::from(op.index_offset as i32));
         let n = self.turn;
         if n.is_power_of_two() {
             self.b.ins().band_imm_s(v, i64::from(n - 1))

@@ -70,9 +70,9 @@ mod block;
 pub mod builder;
 mod exec;
 mod fast;
+pub mod host;
 #[allow(unsafe_code)]
 mod jit;
-pub mod host;
 mod kernel;
 pub mod load;
 mod machine;

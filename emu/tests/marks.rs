@@ -276,8 +276,7 @@ fn the_wait_fast_forwarded_equals_the_reference() {
         &[7, 100, 13],
     ] {
         let mut m = machine(&b);
-        let mut r =
-            Reference::new(config(), b.image(), Options::strict()).expect("reference");
+        let mut r = Reference::new(config(), b.image(), Options::strict()).expect("reference");
         r.set_table(1, table()).expect("table 1");
         let mut host = Recorder::new();
         let mut target = 0;

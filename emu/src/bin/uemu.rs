@@ -128,6 +128,9 @@ struct BenchArgs {
     /// Where the text trace goes.
     #[arg(long, default_value = "target/uemu-bench-trace.txt")]
     trace_file: PathBuf,
+    /// Interpret every block of the untraced runs (no native code for hot blocks).
+    #[arg(long)]
+    no_jit: bool,
 }
 
 fn parse_count(s: &str) -> Result<u64, String> {
@@ -418,8 +421,13 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     {
         let _ = std::fs::create_dir_all(parent);
     }
-    let report = emu::bench::run_report(args.cycles, args.trace_cycles, &args.trace_file)
-        .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
+    let options = Options {
+        jit: !args.no_jit,
+        ..Options::default()
+    };
+    let report =
+        emu::bench::run_report_with(args.cycles, args.trace_cycles, &args.trace_file, options)
+            .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
     println!("{report}");
     let _ = std::fs::remove_file(&args.trace_file);
     Ok(ExitCode::SUCCESS)
