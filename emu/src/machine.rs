@@ -89,9 +89,12 @@ pub struct Options {
     pub jit_threshold: u32,
 }
 
-/// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries, when
-/// its compile time (a fraction of a millisecond) is small against the run ahead.
-pub const DEFAULT_JIT_THRESHOLD: u32 = 1000;
+/// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries. High on
+/// purpose: only the hottest entries become functions, and each takes the blocks after it into
+/// its code, so a few functions cover a loop (in the suite, 14 functions and half the calls of a
+/// threshold of 1000, which compiled 261 blocks, many of them in the middle of others' paths).
+/// Machines of the same program pick the code up after a few entries (`jit`).
+pub const DEFAULT_JIT_THRESHOLD: u32 = 100_000;
 
 impl Default for Options {
     fn default() -> Options {
