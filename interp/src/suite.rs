@@ -150,10 +150,7 @@ pub fn run_suite(
     let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
-    let mut results = Vec::new();
-    for job in jobs {
-        results.push(run_one(&program, model, job)?);
-    }
+    let results = run_jobs(&program, model, jobs)?;
     let p = &model.profile;
     let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
         .round()
@@ -170,6 +167,40 @@ pub fn run_suite(
         iterations_per_increment,
         jobs: results,
     })
+}
+
+/// Runs the jobs on as many threads as the machine has cores (each job on its own emulated
+/// machine; the jobs share nothing but the program and the model), and returns the results in
+/// the jobs' order, or the first job's error in that order.
+pub fn run_jobs(
+    program: &Microprogram,
+    model: &Interpolator,
+    jobs: &[Job],
+) -> Result<Vec<JobResult>, HarnessError> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, jobs.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut slots: Vec<Option<Result<JobResult, HarnessError>>> = Vec::new();
+    slots.resize_with(jobs.len(), || None);
+    let done = std::sync::Mutex::new(slots);
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(job) = jobs.get(i) else { break };
+                    let result = run_one(program, model, job);
+                    done.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(result);
+                }
+            });
+        }
+    });
+    done.into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect()
 }
 
 /// The summary lines of a profile.
