@@ -109,6 +109,11 @@ pub fn combinations() -> Vec<(String, Profile)> {
         "paper + elevation rule for theta2 only (float study: needs a multiplier)",
         &|p| p.elevation = true,
     ));
+    out.push(with(
+        &paper,
+        "paper + switched elevation test for theta2 (float study: no product, about 16 more cycles)",
+        &|p| p.elevation_switch = true,
+    ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
         p.dead_band.position_mm = 0.0
@@ -145,6 +150,11 @@ pub fn combinations() -> Vec<(String, Profile)> {
         &precision,
         "precision + elevation rule for theta2 only (float study: needs a multiplier)",
         &|p| p.elevation = true,
+    ));
+    out.push(with(
+        &precision,
+        "precision + switched elevation test for theta2 (float study: no product, about 16 more cycles)",
+        &|p| p.elevation_switch = true,
     ));
     out
 }
@@ -276,7 +286,8 @@ pub fn evaluate(
     let mut rows = Vec::new();
     for (name, profile) in combinations() {
         let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
-        // A float study has no microprogram: the machine would need a multiplier.
+        // A float study has no microprogram (the multiplier's studies, and the switched
+        // elevation test, whose microcode is not written).
         let (form, line, all) = if profile.float_only() {
             (Form::Float, None, None)
         } else {

@@ -173,6 +173,15 @@ pub struct Profile {
     /// (the elevation direction's components), so also a multiplier.
     #[serde(default)]
     pub elevation: bool,
+    /// A study, in the float model only: theta2 on a product-free stand-in for the elevation
+    /// error (`track::elevation_weights`): the Z error where |Z| <= r / 2, the radial error
+    /// signed by Z where |Z| > 2 r, their sum between, with the band of half a step's motion
+    /// along that direction (`r dtheta / 2`, `|Z| dtheta / 2` or both). The radial error is the
+    /// lateral coordinate theta1 does not test, over the sign of s1 or c1 (the comparators).
+    /// The machine could run it (no multiplier), but its microcode is not written
+    /// (`microcode/README.md`), so the fixed-point model refuses it too.
+    #[serde(default)]
+    pub elevation_switch: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
     /// clock in every iteration; 4 staggers them (a *phased* DDA): iteration 0 of each period
     /// runs the ramp and the accumulator, iterations 1, 2, 3 each do one part of that clock (a
@@ -249,6 +258,7 @@ impl Profile {
             theta2_band: Theta2Band::HalfStep,
             azimuth_elevation: false,
             elevation: false,
+            elevation_switch: false,
             dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
@@ -281,6 +291,7 @@ impl Profile {
             theta2_band: Theta2Band::HalfStep,
             azimuth_elevation: false,
             elevation: false,
+            elevation_switch: false,
             dda_phases: 4,
             settle_iterations: 4_000,
             lost_error_mm: default_lost_error_mm(),
@@ -298,7 +309,7 @@ impl Profile {
 
     /// The profile asks for a rule only the float model has (`azimuth_elevation`, `elevation`).
     pub fn float_only(&self) -> bool {
-        self.azimuth_elevation || self.elevation
+        self.azimuth_elevation || self.elevation || self.elevation_switch
     }
 
     /// A profile from TOML: the built-in profile named by `base` (default `paper`) with the

@@ -22,7 +22,7 @@ mod float;
 pub mod program;
 
 pub use fixed::{FixedTracker, fixed_error_sign};
-pub use float::{FloatTracker, float_error_sign};
+pub use float::{FloatTracker, elevation_weights, float_error_sign};
 
 use crate::dda::{DdaError, PhasedDda};
 use crate::job::Job;
@@ -382,7 +382,7 @@ pub enum TrackError {
     },
     /// The profile asks for a rule only the float model has (`Profile::float_only`).
     #[error(
-        "profile {0}: the azimuth and elevation rules exist in the float model only (they need a multiplier)"
+        "profile {0}: the azimuth and elevation rules (they need a multiplier) and the switched elevation test exist in the float model only"
     )]
     FloatOnly(String),
     /// The DDA refused a segment.

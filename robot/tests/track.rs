@@ -421,3 +421,53 @@ fn the_azimuth_elevation_and_elevation_studies_run_in_float_only() {
         assert!(steps(&run) != steps(&base), "study {study} changed nothing");
     }
 }
+
+#[test]
+fn the_switched_elevation_study_follows_the_arm_near_vertical_without_a_product() {
+    // rnd-s1985-high-5 (the arm nearly vertical, the tool point high above the shoulder) is the
+    // random set's worst job for the Z test: a theta2 step moves the point mostly radially,
+    // which the Z test barely sees. The switched test takes the radial error there.
+    let rate = Profile::paper()
+        .max_joint_rate_rad_s()
+        .min(Profile::precision().max_joint_rate_rad_s());
+    let jobs = robot::random::random_jobs(
+        &robot::random::RandomSpec::new(40, 1985, rate),
+        &Geometry::PAPER,
+    );
+    let job = jobs
+        .iter()
+        .find(|j| j.name == "rnd-s1985-high-5")
+        .expect("the fixed-seed set has the job");
+    let worst = |profile: &Profile| {
+        let run = robot::track::Interpolator::new(Geometry::PAPER, profile)
+            .unwrap()
+            .run(job, robot::track::Form::Float)
+            .unwrap();
+        robot::measure::measure(&run, job, &Geometry::PAPER, &Default::default())
+            .report
+            .path_error_max_mm
+    };
+    let mut switched = Profile::paper();
+    switched.elevation_switch = true;
+    assert!(switched.float_only());
+    assert!(matches!(
+        robot::track::Interpolator::new(Geometry::PAPER, &switched)
+            .unwrap()
+            .run(job, robot::track::Form::Fixed),
+        Err(robot::track::TrackError::FloatOnly(_))
+    ));
+    let (z_test, switch) = (worst(&Profile::paper()), worst(&switched));
+    assert!(z_test > 0.18, "the Z test: {z_test} mm");
+    assert!(switch < 0.15, "the switched test: {switch} mm");
+}
+
+#[test]
+fn the_switched_elevation_weights_cut_at_half_and_twice_the_radius() {
+    use robot::track::elevation_weights;
+    assert_eq!(elevation_weights(100.0, 400.0), (0.0, 1.0));
+    assert_eq!(elevation_weights(-200.0, 400.0), (0.0, 1.0));
+    assert_eq!(elevation_weights(201.0, 400.0), (1.0, 1.0));
+    assert_eq!(elevation_weights(-800.0, 400.0), (1.0, 1.0));
+    assert_eq!(elevation_weights(801.0, 400.0), (1.0, 0.0));
+    assert_eq!(elevation_weights(-801.0, 400.0), (1.0, 0.0));
+}

@@ -30,6 +30,7 @@ pub struct FloatTracker {
     theta2_half_step: bool,
     azimuth_elevation: bool,
     elevation: bool,
+    elevation_switch: bool,
     fault: bool,
     iteration: u64,
 }
@@ -58,6 +59,7 @@ impl FloatTracker {
             theta2_half_step: profile.theta2_band == crate::profile::Theta2Band::HalfStep,
             azimuth_elevation: profile.azimuth_elevation,
             elevation: profile.elevation || profile.azimuth_elevation,
+            elevation_switch: profile.elevation_switch,
             fault: false,
             iteration: 0,
         }
@@ -67,6 +69,20 @@ impl FloatTracker {
         self.counters
             .signed_counts()
             .map(|c| c as f64 * self.dtheta)
+    }
+}
+
+/// The switched elevation test's weights of the Z error and the radial error for a tool point
+/// at height `z` and radius `r` from the shoulder: (0, 1) below |Z| = r / 2 (the Z test), (1, 1)
+/// up to |Z| = 2 r, (1, 0) above.
+pub fn elevation_weights(z: f64, r: f64) -> (f64, f64) {
+    let (az, ar) = (z.abs(), r.abs());
+    if 2.0 * az <= ar {
+        (0.0, 1.0)
+    } else if az <= 2.0 * ar {
+        (1.0, 1.0)
+    } else {
+        (1.0, 0.0)
     }
 }
 
@@ -145,6 +161,24 @@ impl Tracker for FloatTracker {
             e[0] = 2.0 * (p - reference).dot(&u1) / fine;
             levers[0] = 1;
         }
+        // The weights of the switched elevation test (Z error, radial error), if it is on.
+        let mut switch_weights = None;
+        if self.elevation_switch {
+            // theta2: u2 = (-Z radial + r z) / |(Z, r)| with its components replaced by 0 or 1
+            // in three regions of the tool point's elevation seen from the shoulder (the
+            // thresholds |Z| = r / 2 and |Z| = 2 r take one doubling each). The radial error is
+            // the coordinate theta1 does not test, over the sign of s1 or c1 (the comparators):
+            // Y - Yref = er s1 + el c1 with |s1| >= |c1| where theta1 tests X. No product.
+            let (wz, wr) = elevation_weights(p.z, g.radial(&q));
+            let er = match axis {
+                Axis::X => (p.y - reference.y) * if s1neg { -1.0 } else { 1.0 },
+                Axis::Y => (p.x - reference.x) * if c1neg { -1.0 } else { 1.0 },
+            };
+            let ez = p.z - reference.z;
+            e[1] = (wr * g.radial(&q).signum() * ez - wz * p.z.signum() * er) / fine;
+            levers[1] = 1;
+            switch_weights = Some((wz, wr));
+        }
         let mut bands = self.bands;
         if self.theta2_half_step {
             // Step only when it reduces the error: half of what one step moves the point along
@@ -152,6 +186,10 @@ impl Tracker for FloatTracker {
             // u2 for the elevation test.
             let lever = if self.elevation {
                 g.radial(&q).hypot(p.z)
+            } else if let Some((wz, wr)) = switch_weights {
+                // Half of one step's motion along the weighted direction: the machine's band
+                // sums, r dtheta / 2 (the ZAM lever's tables) and |Z| dtheta / 2.
+                wr * g.radial(&q).abs() + wz * p.z.abs()
             } else {
                 g.radial(&q).abs()
             };
