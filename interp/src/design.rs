@@ -111,7 +111,7 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &paper,
-        "paper + switched elevation test for theta2 (float study: no product, about 16 more cycles)",
+        "paper + switched elevation test for theta2 (float study: no product, 17 to 19 more cycles)",
         &|p| p.elevation_switch = true,
     ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
@@ -153,7 +153,7 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &precision,
-        "precision + switched elevation test for theta2 (float study: no product, about 16 more cycles)",
+        "precision + switched elevation test for theta2 (float study: no product, 17 to 19 more cycles)",
         &|p| p.elevation_switch = true,
     ));
     out
