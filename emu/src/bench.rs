@@ -168,10 +168,24 @@ pub fn run_untraced(cycles: u64) -> Measurement {
     }
 }
 
-/// Runs the workload for `cycles` cycles writing the text trace to `out`.
+/// Runs the workload for `cycles` cycles writing the text trace to `out` from the running
+/// thread ([`TextTrace::new`]).
 pub fn run_text_trace<W: Write>(cycles: u64, out: W) -> std::io::Result<Measurement> {
+    time_trace(cycles, TextTrace::new(out, TraceFilter::all()))
+}
+
+/// Runs the workload for `cycles` cycles writing the text trace to `out` from a writer thread
+/// ([`TextTrace::in_background`], as `uemu run --trace` does).
+pub fn run_text_trace_background<W: Write + Send + 'static>(
+    cycles: u64,
+    out: W,
+) -> std::io::Result<Measurement> {
+    time_trace(cycles, TextTrace::in_background(out, TraceFilter::all()))
+}
+
+/// Times a run of `cycles` cycles with `trace` and its `finish` (everything written).
+fn time_trace<W: Write>(cycles: u64, mut trace: TextTrace<W>) -> std::io::Result<Measurement> {
     let mut m = workload_machine();
-    let mut trace = TextTrace::new(out, TraceFilter::all());
     let t = Instant::now();
     m.run(&mut (), &mut trace, RunLimits::until(cycles));
     trace.finish(&m)?;
@@ -195,7 +209,7 @@ pub struct Report {
     pub short: Measurement,
     /// Untraced, the full run.
     pub long: Measurement,
-    /// Text trace written to the trace file.
+    /// Text trace written to the trace file (by a writer thread).
     pub traced: Measurement,
     /// Size of the trace file, bytes.
     pub trace_bytes: u64,
@@ -219,8 +233,7 @@ pub fn run_report(
     let long = run_untraced(cycles);
     let after_long = peak_rss_kib();
     let file = std::fs::File::create(trace_path)?;
-    let out = std::io::BufWriter::with_capacity(1 << 20, file);
-    let traced = run_text_trace(trace_cycles, out)?;
+    let traced = run_text_trace_background(trace_cycles, file)?;
     let trace_bytes = std::fs::metadata(trace_path).map(|m| m.len()).unwrap_or(0);
     Ok(Report {
         short,
@@ -250,11 +263,12 @@ impl std::fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s ({} MB to {})",
+            "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s ({} MB, {:.1} bytes a line, to {})",
             self.traced.cycles,
             self.traced.elapsed.as_secs_f64(),
             self.traced.rate() / 1e6,
             self.trace_bytes / 1_000_000,
+            self.trace_bytes as f64 / self.traced.cycles.max(1) as f64,
             self.trace_path.display()
         )?;
         let [start, short, long, trace] = self.rss_kib;

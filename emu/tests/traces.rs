@@ -165,10 +165,10 @@ fn the_vcd_read_back_matches_the_text_trace() {
             u64::from_str_radix(cols[1], 16).unwrap(),
             "cycle {n} upc"
         );
-        let y = cols[3].trim_start_matches("y=0x").replace('_', "");
+        let y = cols[3].strip_prefix("y=").expect("the Y bus");
         assert_eq!(
             at(&changes, "y", t),
-            u64::from_str_radix(&y, 16).unwrap(),
+            u64::from_str_radix(y, 16).unwrap(),
             "cycle {n} y"
         );
         assert_eq!(at(&changes, "clk", t), 1);
@@ -185,7 +185,7 @@ fn the_vcd_read_back_matches_the_text_trace() {
             for change in changes_col.split(' ') {
                 if let Some((name, value)) = change.split_once('=') {
                     if let Some(r) = name.strip_prefix('r').and_then(|r| r.parse::<usize>().ok()) {
-                        regs[r] = u64::from_str_radix(&value[2..].replace('_', ""), 16).unwrap();
+                        regs[r] = u64::from_str_radix(value, 16).unwrap();
                     }
                     if name == "t1" {
                         t1 = value.parse().unwrap();
@@ -227,7 +227,19 @@ fn json_lines_carry_the_text_content() {
             cols[0].parse::<u64>().unwrap()
         );
         assert_eq!(v["place"].as_str().unwrap(), cols[2]);
-        assert_eq!(v["word"].as_str().unwrap(), t.split(" | ").nth(1).unwrap());
+        // The text trace's word is the disassembly with four field names dropped.
+        let compact: Vec<&str> = v["word"]
+            .as_str()
+            .unwrap()
+            .split(' ')
+            .map(|f| {
+                ["src=", "alu=", "dst=", "seq="]
+                    .iter()
+                    .find_map(|p| f.strip_prefix(p))
+                    .unwrap_or(f)
+            })
+            .collect();
+        assert_eq!(compact.join(" "), t.split(" | ").nth(1).unwrap());
         let changes = v["changes"].as_object().unwrap();
         let text_changes = t
             .split(" | ")
@@ -295,4 +307,80 @@ fn the_cycle_report() {
     let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
     assert_eq!(json["regions"][1]["label"], "step");
     assert_eq!(json["regions"][1]["histogram"][0]["count"], 3);
+}
+
+/// The benchmark workload traced for `cycles` cycles by `trace`; the trace's text.
+fn bench_trace(cycles: u64, mut trace: TextTrace<Vec<u8>>) -> String {
+    let mut m = emu::bench::workload_machine();
+    let stop = m.run(&mut (), &mut trace, RunLimits::until(cycles));
+    assert_eq!(stop.cycle, cycles);
+    trace.finish(&m).expect("written to memory");
+    assert_eq!(trace.lines(), cycles);
+    String::from_utf8(trace.into_inner()).unwrap()
+}
+
+#[test]
+fn a_background_trace_writes_the_same_text() {
+    // About 2.5 MB: the background writer takes several full buffers.
+    let cycles = 30_000;
+    let direct = bench_trace(cycles, TextTrace::new(Vec::new(), TraceFilter::all()));
+    let background = bench_trace(
+        cycles,
+        TextTrace::in_background(Vec::new(), TraceFilter::all()),
+    );
+    assert!(direct.len() > 2_000_000, "{} bytes", direct.len());
+    assert_eq!(direct.lines().count() as u64, cycles);
+    assert!(direct == background, "the two traces differ");
+    // Consecutive cycle numbers, each line's first column.
+    for (n, line) in direct.lines().enumerate() {
+        assert_eq!(line.split(' ').next(), Some(n.to_string().as_str()));
+    }
+}
+
+/// Takes `limit` bytes, then fails every write.
+struct Failing {
+    taken: usize,
+    limit: usize,
+}
+
+impl std::io::Write for Failing {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.taken + buf.len() > self.limit {
+            return Err(std::io::Error::other("disk full"));
+        }
+        self.taken += buf.len();
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_writer_stops_the_trace_with_its_error() {
+    for background in [false, true] {
+        let out = Failing {
+            taken: 0,
+            limit: 3_000_000,
+        };
+        let mut trace = if background {
+            TextTrace::in_background(out, TraceFilter::all())
+        } else {
+            TextTrace::new(out, TraceFilter::all())
+        };
+        let mut m = emu::bench::workload_machine();
+        let stop = m.run(&mut (), &mut trace, RunLimits::until(200_000));
+        // The direct trace pauses the run at the failed write; the background trace learns of
+        // the failure a few buffers later (or at the end), and reports it either way.
+        if !background {
+            assert_eq!(stop.reason, emu::StopReason::Paused);
+        }
+        let err = trace.finish(&m).expect_err("the write failed");
+        assert!(
+            err.to_string().contains("disk full") || err.to_string().contains("failed"),
+            "{err}"
+        );
+        let out = trace.into_inner();
+        assert!(out.taken <= 3_000_000);
+    }
 }

@@ -301,7 +301,7 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         Some(path) => {
             let out = create(path)?;
             Some(match args.trace_format {
-                TraceFormat::Text => Box::new(TextTrace::new(out, filter)),
+                TraceFormat::Text => Box::new(TextTrace::in_background(out, filter)),
                 TraceFormat::Json => Box::new(JsonTrace::new(out, filter)),
                 TraceFormat::Vcd => Box::new(VcdTrace::new(
                     out,

@@ -13,10 +13,12 @@
 mod json;
 pub mod text;
 mod vcd;
+mod worker;
 
 pub use json::JsonTrace;
 pub use text::TextTrace;
 pub use vcd::VcdTrace;
+use worker::Worker;
 
 use crate::machine::Machine;
 use crate::observe::Interest;
@@ -296,18 +298,6 @@ fn changed_counts(
     }
 }
 
-/// Two hex digits per byte value.
-const HEX2: [[u8; 2]; 256] = {
-    const HEX: &[u8; 16] = b"0123456789abcdef";
-    let mut t = [[0u8; 2]; 256];
-    let mut i = 0;
-    while i < 256 {
-        t[i] = [HEX[i >> 4], HEX[i & 15]];
-        i += 1;
-    }
-    t
-};
-
 /// Two decimal digits per value below 100.
 const DEC2: [[u8; 2]; 100] = {
     let mut t = [[0u8; 2]; 100];
@@ -318,39 +308,6 @@ const DEC2: [[u8; 2]; 100] = {
     }
     t
 };
-
-/// Appends `0x` and `digits` hex digits of `v`, with `_` between groups of four.
-#[inline]
-pub(crate) fn push_word(buf: &mut Vec<u8>, v: u32, digits: u32) {
-    if digits == 8 {
-        let b = v.to_be_bytes();
-        let [h0, h1, h2, h3] = [
-            HEX2[b[0] as usize],
-            HEX2[b[1] as usize],
-            HEX2[b[2] as usize],
-            HEX2[b[3] as usize],
-        ];
-        buf.extend_from_slice(&[
-            b'0', b'x', h0[0], h0[1], h1[0], h1[1], b'_', h2[0], h2[1], h3[0], h3[1],
-        ]);
-        return;
-    }
-    const HEX: &[u8; 16] = b"0123456789abcdef";
-    buf.extend_from_slice(b"0x");
-    for i in (0..digits).rev() {
-        buf.push(HEX[((v >> (4 * i)) & 15) as usize]);
-        if i % 4 == 0 && i != 0 {
-            buf.push(b'_');
-        }
-    }
-}
-
-/// Appends exactly three hex digits (a microaddress).
-#[inline]
-pub(crate) fn push_address(buf: &mut Vec<u8>, a: u16) {
-    let lo = HEX2[usize::from(a & 0xFF)];
-    buf.extend_from_slice(&[HEX2[usize::from((a >> 8) & 15)][1], lo[0], lo[1]]);
-}
 
 /// The decimal digits of `v`, right-aligned in a 20-byte array; returns the array and where
 /// the digits start.
@@ -375,94 +332,6 @@ fn dec_digits(mut v: u64) -> ([u8; 20], usize) {
         tmp[i] = b'0' + v as u8;
     }
     (tmp, i)
-}
-
-/// Text rendered once and appended in fixed pieces of 32 bytes (constant-size copies, not a
-/// call to `memcpy` for every short string): the bytes padded to a multiple of 32, and the
-/// real length.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Rendered {
-    chunks: Box<[[u8; 32]]>,
-    len: usize,
-}
-
-impl Rendered {
-    /// `bytes`, rendered.
-    pub(crate) fn new(bytes: &[u8]) -> Rendered {
-        let chunks = bytes
-            .chunks(32)
-            .map(|c| {
-                let mut chunk = [b' '; 32];
-                chunk[..c.len()].copy_from_slice(c);
-                chunk
-            })
-            .collect();
-        Rendered {
-            chunks,
-            len: bytes.len(),
-        }
-    }
-
-    /// Appends the text to `buf`.
-    #[inline]
-    pub(crate) fn append(&self, buf: &mut Vec<u8>) {
-        let start = buf.len();
-        for chunk in self.chunks.iter() {
-            buf.extend_from_slice(chunk);
-        }
-        buf.truncate(start + self.len);
-    }
-}
-
-/// A decimal counter kept as text: consecutive cycle numbers cost an increment, not a division.
-#[derive(Clone, Debug)]
-pub(crate) struct DecimalCounter {
-    digits: [u8; 20],
-    start: usize,
-    value: u64,
-}
-
-impl DecimalCounter {
-    /// A counter at 0.
-    pub(crate) fn new() -> Self {
-        let (digits, start) = dec_digits(0);
-        DecimalCounter {
-            digits,
-            start,
-            value: 0,
-        }
-    }
-
-    /// The text of `v`, right-aligned in 20 bytes (spaces before), from the digit `start`.
-    #[inline]
-    pub(crate) fn text(&mut self, v: u64) -> &[u8; 20] {
-        if v == self.value.wrapping_add(1) {
-            let mut i = self.digits.len();
-            loop {
-                i -= 1;
-                if self.digits[i] == b'9' {
-                    self.digits[i] = b'0';
-                } else if self.digits[i] == b' ' {
-                    self.digits[i] = b'1';
-                    self.start = i;
-                    break;
-                } else {
-                    self.digits[i] += 1;
-                    break;
-                }
-            }
-        } else if v != self.value {
-            (self.digits, self.start) = dec_digits(v);
-        }
-        self.value = v;
-        &self.digits
-    }
-
-    /// The first digit's index in [`Self::text`].
-    #[inline]
-    pub(crate) fn start(&self) -> usize {
-        self.start
-    }
 }
 
 /// Appends a decimal number.
@@ -501,20 +370,5 @@ pub(crate) fn push_signs(buf: &mut Vec<u8>, signs: &[i8; JOINTS]) {
             s if s > 0 => b'+',
             _ => b'-',
         });
-    }
-}
-
-/// Appends a value in the text trace's notation.
-pub(crate) fn push_value(buf: &mut Vec<u8>, value: Value, digits: u32) {
-    match value {
-        Value::Word(w) => push_word(buf, w, digits),
-        Value::Address(a) => {
-            buf.extend_from_slice(b"0x");
-            push_address(buf, a);
-        }
-        Value::Count(c) => push_dec(buf, c),
-        Value::Signed(s) => push_signed(buf, s),
-        Value::Flags(f) => push_flags(buf, f.c, f.v, f.n, f.z),
-        Value::Signs(s) => push_signs(buf, &s),
     }
 }

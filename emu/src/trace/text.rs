@@ -2,19 +2,23 @@
 //! cycle count or value shows up as a changed line).
 //!
 //! ```text
-//!        12 005 loop+2           y=0x0000_0003 ...Z T | src=AB alu=ADD dst=RAMF a=1 b=2 sl=LOAD seq=CJP cc=Z ba=0x7 | r2=0x0000_0003 sr=...Z
+//! 12 005 loop+2 y=00000003 ...Z T | AB ADD RAMF a=1 b=2 sl=LOAD CJP cc=Z ba=0x7 | r2=00000003 sr=...Z
 //! ```
 //!
-//! Columns, separated by single spaces:
+//! Columns, separated by single spaces (no padding: a line is as short as its content):
 //!
-//! 1. the cycle number (from 0 at power-on), right-aligned in 9 columns;
+//! 1. the cycle number (from 0 at power-on), in decimal;
 //! 2. the address of the executing word (the microaddress in the pipeline), three hex digits;
-//! 3. `label+offset` from the nearest global label at or below it (`-` without one), padded
-//!    to 16 columns;
-//! 4. `y=` the Am2901 Y bus, in hex with `_` every four digits;
+//! 3. `label+offset` from the nearest global label at or below it (`-` without one);
+//! 4. `y=` the Am2901 Y bus: a datapath word, as hex digits, one per four bits of the datapath
+//!    (eight for 32 bits), without `0x`;
 //! 5. the ALU flags of this cycle, `CVNZ` with `.` for a clear flag (what `sl=LOAD` would latch);
 //! 6. the condition: `T` passed, `F` failed, `-` for ALWAYS;
-//! 7. `|` and the microword as `isa` disassembles it (fields that differ from their defaults);
+//! 7. `|` and the microword: the fields that differ from their defaults, in the order and
+//!    notation of `isa`'s disassembly (`isa::microword::Decoded`'s `Display`), except that the
+//!    Am2901 source, function and destination and the Am2910 instruction stand as their bare
+//!    mnemonics (`AB ADD RAMF`, `CJP` for `src=AB alu=ADD dst=RAMF`, `seq=CJP`; the four
+//!    sets of mnemonics are disjoint); `nop` when every field is at its default;
 //! 8. when anything changed at the edge: `|` and the changes, in a fixed order, as `name=value`:
 //!    `r0`..`r15`, `q`, `sr` (status register), `cnt` (Am2910 register/counter), `sp` (stack
 //!    depth), `tos`, `tab` (table data register), `tick`, `mbox` (words in the mailbox),
@@ -24,48 +28,81 @@
 //!    the edge as `@name` or `@name=value`: `@lookup=T:INDEX`, `@pop=WORD`, `@out=WORD` (every
 //!    write, also of an unchanged value), `@strobe=SIGNS`, `@halt`, and the data sheet events
 //!    `@push_on_full`, `@pop_on_empty`, `@empty_stack_read`, `@mailbox_empty`.
+//!
+//! Datapath words (`r`, `q`, `tab`, `period`, `out`, `fault`, `s`, `@out`) are hex digits as
+//! in column 4 (`@pop`, a mailbox word, always eight); microaddresses (`cnt`, `tos`) are `0x`
+//! and three hex digits; counts (`sp`, `tick`, `mbox`, `t`, `k`, `lo`, `hi`, the lookup's table
+//! and index) are decimal.
 
-use super::{
-    DecimalCounter, Rendered, TraceFilter, Watched, push_address, push_dec, push_signs, push_value,
-    push_word,
-};
+use super::{TraceFilter, Watched, Worker};
 use crate::host::Flow;
 use crate::machine::Machine;
 use crate::observe::{CycleInfo, Interest, Observer};
+use isa::machine::{JOINTS, StatusRegister};
 use isa::microword::MICROSTORE_WORDS;
 use std::io::Write;
 
-/// Writes the text trace to `W`. Lines are built in a 1 MiB buffer of its own and written in
-/// large blocks.
+/// Writes the text trace to `W`. Lines are built in a buffer of 1 MiB and written in whole
+/// buffers: by the tracing thread ([`TextTrace::new`]) or by a writer thread of the trace's
+/// own ([`TextTrace::in_background`]).
 pub struct TextTrace<W: Write> {
-    out: W,
+    sink: Sink<W>,
     filter: TraceFilter,
     watched: Watched,
+    /// The line buffer: `FLUSH_AT + room` bytes, filled up to `pos`.
     buf: Vec<u8>,
-    /// Per address: `AAA label+offset<pad> y=`, rendered once.
+    pos: usize,
+    /// The most one line can take, rendered text and changes together.
+    room: usize,
+    /// Per address: `AAA label+offset y=`, rendered once.
     prefix: Vec<Rendered>,
-    /// Per address: ` | ` and the disassembly, rendered once.
+    /// Per address: ` | ` and the compact microword, rendered once.
     word: Vec<Rendered>,
     error: Option<std::io::Error>,
     lines: u64,
-    counter: DecimalCounter,
+    counter: Counter,
 }
 
+/// Where full buffers go.
+enum Sink<W: Write> {
+    /// Written by the tracing thread.
+    Direct(W),
+    /// Handed to a writer thread.
+    Worker(Worker<W>),
+    /// Taken back (after `into_inner` started).
+    Gone,
+}
+
+/// Lines are written out once the buffer holds this much.
 const FLUSH_AT: usize = 1 << 20;
 
+/// The most the changes and events of one line take (all of them at once take about 1100
+/// bytes), with the slack of the fixed-size copies.
+const CHANGES_ROOM: usize = 4096;
+
+/// Buffers a background trace keeps in flight (each `FLUSH_AT` and a line).
+const BUFFERS: usize = 4;
+
 impl<W: Write> TextTrace<W> {
-    /// A trace of the cycles and addresses `filter` selects.
+    /// A trace of the cycles and addresses `filter` selects, written to `out` by the thread
+    /// that runs the machine.
     pub fn new(out: W, filter: TraceFilter) -> Self {
+        TextTrace::with_sink(Sink::Direct(out), filter)
+    }
+
+    fn with_sink(sink: Sink<W>, filter: TraceFilter) -> Self {
         TextTrace {
-            out,
+            sink,
             filter,
             watched: Watched::default(),
-            buf: Vec::with_capacity(FLUSH_AT + 4096),
+            buf: Vec::new(),
+            pos: 0,
+            room: 0,
             prefix: Vec::new(),
             word: Vec::new(),
             error: None,
             lines: 0,
-            counter: DecimalCounter::new(),
+            counter: Counter::new(),
         }
     }
 
@@ -79,16 +116,35 @@ impl<W: Write> TextTrace<W> {
         self.error.as_ref()
     }
 
-    /// The writer back, with everything written to it.
+    /// The writer back, with everything written to it (a background trace's thread has
+    /// finished).
     pub fn into_inner(mut self) -> W {
         let _ = self.write_out();
-        self.out
+        match std::mem::replace(&mut self.sink, Sink::Gone) {
+            Sink::Direct(w) => w,
+            Sink::Worker(worker) => worker.finish().0,
+            // `sink` is only taken here, by value.
+            Sink::Gone => unreachable!("the writer is taken once"),
+        }
     }
 
+    /// Writes the buffer's lines out (or hands them to the writer thread).
     fn write_out(&mut self) -> std::io::Result<()> {
-        let r = self.out.write_all(&self.buf);
-        self.buf.clear();
-        r
+        let n = std::mem::take(&mut self.pos);
+        if n == 0 {
+            return Ok(());
+        }
+        match &mut self.sink {
+            Sink::Direct(w) => w.write_all(&self.buf[..n]),
+            Sink::Worker(worker) => {
+                let full = std::mem::take(&mut self.buf);
+                let size = full.len();
+                self.buf = worker.swap(full, n)?;
+                self.buf.resize(size, 0);
+                Ok(())
+            }
+            Sink::Gone => Ok(()),
+        }
     }
 
     fn render_program(&mut self, machine: &Machine) {
@@ -96,11 +152,9 @@ impl<W: Write> TextTrace<W> {
         self.prefix = (0..MICROSTORE_WORDS as u16)
             .map(|a| {
                 let mut p = Vec::with_capacity(32);
-                push_address(&mut p, a);
+                p.extend_from_slice(&hex8(u32::from(a) << 20)[..3]);
                 p.push(b' ');
-                let place = program.place(a).as_bytes();
-                p.extend_from_slice(place);
-                p.resize(p.len() + 16usize.saturating_sub(place.len()), b' ');
+                p.extend_from_slice(program.place(a).as_bytes());
                 p.extend_from_slice(b" y=");
                 Rendered::new(&p)
             })
@@ -108,111 +162,554 @@ impl<W: Write> TextTrace<W> {
         self.word = (0..MICROSTORE_WORDS as u16)
             .map(|a| {
                 let mut w = b" | ".to_vec();
-                w.extend_from_slice(program.text(a).as_bytes());
+                w.extend_from_slice(compact_word(program.text(a)).as_bytes());
                 Rendered::new(&w)
             })
             .collect();
+        let widest = |r: &[Rendered]| r.iter().map(Rendered::padded).max().unwrap_or(0);
+        self.room = 64 + widest(&self.prefix) + widest(&self.word) + CHANGES_ROOM;
+        self.buf.resize(FLUSH_AT + self.room, 0);
     }
 }
 
-/// Appends one line of the text trace to `line` (without the newline), from the rendered
-/// prefix and word of its address. `watched` is brought up to date.
-pub(crate) fn format_line(
-    line: &mut Vec<u8>,
+impl<W: Write + Send + 'static> TextTrace<W> {
+    /// A trace of the cycles and addresses `filter` selects, written to `out` by a thread of
+    /// its own: the running thread formats lines and hands full buffers over (at most four
+    /// buffers of about 1 MiB in flight, so memory stays flat; the running thread waits when
+    /// the writer falls behind). Give it the file itself: it writes in whole buffers.
+    pub fn in_background(out: W, filter: TraceFilter) -> Self {
+        TextTrace::with_sink(Sink::Worker(Worker::spawn(out, BUFFERS)), filter)
+    }
+}
+
+/// The microword in the trace's notation: `isa`'s disassembly with the Am2901 source, function
+/// and destination and the Am2910 instruction as bare mnemonics.
+pub(crate) fn compact_word(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for token in text.split(' ') {
+        if !out.is_empty() {
+            out.push(' ');
+        }
+        let bare = ["src=", "alu=", "dst=", "seq="]
+            .iter()
+            .find_map(|p| token.strip_prefix(p));
+        out.push_str(bare.unwrap_or(token));
+    }
+    out
+}
+
+/// Eight lowercase hex digits of `v`, the most significant first.
+#[inline]
+pub(crate) fn hex8(v: u32) -> [u8; 8] {
+    // One nibble a byte, the most significant in the highest byte.
+    let x = u64::from(v);
+    let x = ((x & 0xFFFF_0000) << 16) | (x & 0xFFFF);
+    let x = ((x & 0x0000_FF00_0000_FF00) << 8) | (x & 0x0000_00FF_0000_00FF);
+    let x = ((x & 0x00F0_00F0_00F0_00F0) << 4) | (x & 0x000F_000F_000F_000F);
+    // 1 in the bytes whose nibble is 10 or more: those get `a`..`f` (0x61 = 0x30 + 10 + 0x27).
+    let letters = ((x + 0x0606_0606_0606_0606) >> 4) & 0x0101_0101_0101_0101;
+    (x + 0x3030_3030_3030_3030 + letters * 0x27).to_be_bytes()
+}
+
+/// Text rendered once and appended in fixed pieces of 32 bytes (constant-size copies, not a
+/// call to `memcpy` for every short string): the bytes padded to a multiple of 32, and the
+/// real length.
+#[derive(Clone, Debug, Default)]
+struct Rendered {
+    chunks: Box<[[u8; 32]]>,
+    len: usize,
+}
+
+impl Rendered {
+    fn new(bytes: &[u8]) -> Rendered {
+        let chunks = bytes
+            .chunks(32)
+            .map(|c| {
+                let mut chunk = [b' '; 32];
+                chunk[..c.len()].copy_from_slice(c);
+                chunk
+            })
+            .collect();
+        Rendered {
+            chunks,
+            len: bytes.len(),
+        }
+    }
+
+    /// The bytes an append writes (the padded length).
+    fn padded(&self) -> usize {
+        self.chunks.len() * 32
+    }
+}
+
+/// The cycle number as text, kept as sixteen decimal digits in one integer (a byte a digit,
+/// the last digit in the low byte, each stored as digit + 0xF6): consecutive cycle numbers cost
+/// an add and a fix-up of the bytes that carried, with no division and no byte store that a
+/// wide load of the text would have to wait for. Numbers of seventeen digits and more are
+/// formatted the usual way.
+#[derive(Clone, Debug)]
+struct Counter {
+    biased: u128,
+    len: u32,
+    value: u64,
+    /// `value` has more than sixteen digits.
+    wide: bool,
+}
+
+/// Digit 0 in every byte.
+const ZEROS: u128 = u128::from_ne_bytes([0xF6; 16]);
+/// From a biased digit to its ASCII code: 0xF6 + d - 0xC6 = 0x30 + d.
+const TO_ASCII: u128 = u128::from_ne_bytes([0xC6; 16]);
+/// The first number of seventeen digits.
+const WIDE: u64 = 10_000_000_000_000_000;
+
+impl Counter {
+    fn new() -> Self {
+        let mut c = Counter {
+            biased: ZEROS,
+            len: 1,
+            value: 0,
+            wide: false,
+        };
+        c.set(0);
+        c
+    }
+
+    fn set(&mut self, v: u64) {
+        self.value = v;
+        self.wide = v >= WIDE;
+        if self.wide {
+            return;
+        }
+        let mut b = itoa::Buffer::new();
+        let text = b.format(v).as_bytes();
+        self.biased = ZEROS;
+        for (i, d) in text.iter().rev().enumerate() {
+            self.biased += u128::from(d - b'0') << (8 * i);
+        }
+        self.len = text.len() as u32;
+    }
+
+    /// Appends the text of `v`.
+    #[inline(always)]
+    fn put(&mut self, cur: &mut Cursor, v: u64) {
+        if v == self.value.wrapping_add(1) && !self.wide && self.biased != u128::MAX {
+            // Bytes at 0xFF (digit 9) carry and wrap to 0: they become digit 0 again.
+            let mut y = self.biased + 1;
+            let carried = y.trailing_zeros() / 8;
+            y |= ZEROS & ((1u128 << (8 * carried)) - 1);
+            self.len = self.len.max(carried + 1);
+            self.biased = y;
+            self.value = v;
+        } else if v != self.value || self.wide {
+            self.set(v);
+            if self.wide {
+                cur.dec(v);
+                return;
+            }
+        }
+        let ascii = self.biased - TO_ASCII;
+        cur.put_n(
+            &(ascii << (8 * (16 - self.len))).to_be_bytes(),
+            self.len as usize,
+        );
+    }
+}
+
+/// A cursor writing into the line buffer. Every line has `room` bytes free when it starts, so
+/// the fixed-size copies (which may write past what they count) stay inside the buffer.
+struct Cursor<'a> {
+    buf: &'a mut [u8],
+    pos: usize,
+}
+
+impl Cursor<'_> {
+    /// Appends `bytes`.
+    #[inline(always)]
+    fn put<const N: usize>(&mut self, bytes: &[u8; N]) {
+        self.buf[self.pos..self.pos + N].copy_from_slice(bytes);
+        self.pos += N;
+    }
+
+    /// Copies `bytes` but counts only the first `n` of them.
+    #[inline(always)]
+    fn put_n<const N: usize>(&mut self, bytes: &[u8; N], n: usize) {
+        self.buf[self.pos..self.pos + N].copy_from_slice(bytes);
+        self.pos += n;
+    }
+
+    #[inline(always)]
+    fn byte(&mut self, b: u8) {
+        self.buf[self.pos] = b;
+        self.pos += 1;
+    }
+
+    #[inline]
+    fn slice(&mut self, bytes: &[u8]) {
+        self.buf[self.pos..self.pos + bytes.len()].copy_from_slice(bytes);
+        self.pos += bytes.len();
+    }
+
+    #[inline(always)]
+    fn rendered(&mut self, r: &Rendered) {
+        let start = self.pos;
+        for chunk in r.chunks.iter() {
+            self.put(chunk);
+        }
+        self.pos = start + r.len;
+    }
+
+    /// A datapath word: the hex digits of `v << shift` that `digits` counts.
+    #[inline(always)]
+    fn word(&mut self, v: u32, f: Format) {
+        self.put_n(&hex8(v << f.shift), f.digits);
+    }
+
+    /// A microaddress: `0x` and three hex digits.
+    #[inline]
+    fn address(&mut self, a: u16) {
+        self.put(b"0x");
+        self.put_n(&hex8(u32::from(a) << 20), 3);
+    }
+
+    #[inline]
+    fn dec(&mut self, v: u64) {
+        let mut b = itoa::Buffer::new();
+        self.slice(b.format(v).as_bytes());
+    }
+
+    #[inline]
+    fn signed(&mut self, v: i64) {
+        let mut b = itoa::Buffer::new();
+        self.slice(b.format(v).as_bytes());
+    }
+
+    #[inline]
+    fn flags(&mut self, sr: StatusRegister) {
+        self.put(&FLAGS[flags_index(sr.c, sr.v, sr.n, sr.z)]);
+    }
+
+    #[inline]
+    fn signs(&mut self, signs: &[i8; JOINTS]) {
+        for &s in signs {
+            self.byte(match s {
+                0 => b'.',
+                s if s > 0 => b'+',
+                _ => b'-',
+            });
+        }
+    }
+
+    /// ` name=`, from a name padded to eight bytes and its length.
+    #[inline(always)]
+    fn name(&mut self, (text, len): (&[u8; 8], usize)) {
+        self.put_n(text, len);
+    }
+}
+
+/// How datapath words print: `digits` hex digits, of the word shifted left by `shift`.
+#[derive(Clone, Copy)]
+struct Format {
+    digits: usize,
+    shift: u32,
+}
+
+#[inline(always)]
+fn flags_index(c: bool, v: bool, n: bool, z: bool) -> usize {
+    usize::from(c) << 3 | usize::from(v) << 2 | usize::from(n) << 1 | usize::from(z)
+}
+
+/// `CVNZ` with `.` for clear, by [`flags_index`].
+const FLAGS: [[u8; 4]; 16] = {
+    let mut t = [[b'.'; 4]; 16];
+    let mut i = 0;
+    while i < 16 {
+        if i & 8 != 0 {
+            t[i][0] = b'C';
+        }
+        if i & 4 != 0 {
+            t[i][1] = b'V';
+        }
+        if i & 2 != 0 {
+            t[i][2] = b'N';
+        }
+        if i & 1 != 0 {
+            t[i][3] = b'Z';
+        }
+        i += 1;
+    }
+    t
+};
+
+/// ` CVNZ C` (flags and condition) by [`flags_index`] and the condition (0 ALWAYS, 1 passed,
+/// 2 failed), padded to eight bytes.
+const FLAGS_CONDITION: [[[u8; 8]; 3]; 16] = {
+    let mut t = [[[b' '; 8]; 3]; 16];
+    let mut i = 0;
+    while i < 16 {
+        let mut c = 0;
+        while c < 3 {
+            let mut k = 0;
+            while k < 4 {
+                t[i][c][1 + k] = FLAGS[i][k];
+                k += 1;
+            }
+            t[i][c][6] = [b'-', b'T', b'F'][c];
+            c += 1;
+        }
+        i += 1;
+    }
+    t
+};
+
+/// ` P<digits>=` for `N` registers from number `first`, padded to eight bytes, and lengths.
+const fn names<const N: usize>(prefix: u8, first: usize) -> [([u8; 8], usize); N] {
+    let mut t = [([b' '; 8], 0); N];
+    let mut i = 0;
+    while i < N {
+        let v = first + i;
+        let mut s = [b' '; 8];
+        s[1] = prefix;
+        let len = if v >= 10 {
+            s[2] = b'0' + (v / 10) as u8;
+            s[3] = b'0' + (v % 10) as u8;
+            s[4] = b'=';
+            5
+        } else {
+            s[2] = b'0' + v as u8;
+            s[3] = b'=';
+            4
+        };
+        t[i] = (s, len);
+        i += 1;
+    }
+    t
+}
+
+const RAM_NAMES: [([u8; 8], usize); 16] = names(b'r', 0);
+const THETA_NAMES: [([u8; 8], usize); JOINTS] = names(b't', 1);
+const K_NAMES: [([u8; 8], usize); isa::machine::KREGS] = names(b'k', 0);
+
+#[inline(always)]
+fn n(t: &([u8; 8], usize)) -> (&[u8; 8], usize) {
+    (&t.0, t.1)
+}
+
+/// Appends one line of the text trace (without the newline) from the rendered prefix and
+/// word of its address, and brings `watched` up to date.
+#[inline]
+fn format_line(
+    cur: &mut Cursor,
     info: &CycleInfo,
     machine: &Machine,
     watched: &mut Watched,
-    digits: u32,
+    f: Format,
     (prefix, word): (&Rendered, &Rendered),
-    counter: &mut DecimalCounter,
+    counter: &mut Counter,
 ) {
-    // Nine columns, more for cycle numbers of ten digits and up. Read in place: the counter's
-    // last store was one byte, which a copy of the whole array could not take straight from
-    // the store buffer.
-    let start = counter.start().min(11);
-    let text = counter.text(info.cycle);
-    if start == 11 {
-        line.extend_from_slice(&text[11..]);
-    } else {
-        line.extend_from_slice(&text[start..]);
-    }
-    line.push(b' ');
-    prefix.append(line);
-    push_word(line, info.y, digits);
-    let f = info.flags;
-    line.extend_from_slice(&[
-        b' ',
-        if f.c { b'C' } else { b'.' },
-        if f.v { b'V' } else { b'.' },
-        if f.n { b'N' } else { b'.' },
-        if f.z { b'Z' } else { b'.' },
-        b' ',
-        match info.condition {
-            None => b'-',
-            Some(true) => b'T',
-            Some(false) => b'F',
-        },
-    ]);
-    word.append(line);
-    let mut first = true;
-    let mut sep = |line: &mut Vec<u8>| {
-        line.extend_from_slice(if first { b" | " } else { b" " });
-        first = false;
+    counter.put(cur, info.cycle);
+    cur.byte(b' ');
+    cur.rendered(prefix);
+    cur.word(info.y, f);
+    let fl = info.flags;
+    let cond = match info.condition {
+        None => 0,
+        Some(true) => 1,
+        Some(false) => 2,
     };
-    watched.update(machine, info.peripheral, |name, value| {
-        sep(line);
-        // Names are two to five letters: byte by byte beats a call to `memcpy`.
-        for &b in name.as_bytes() {
-            line.push(b);
-        }
-        line.push(b'=');
-        push_value(line, value, digits);
-    });
+    cur.put_n(
+        &FLAGS_CONDITION[flags_index(fl.c, fl.v, fl.n, fl.z)][cond],
+        7,
+    );
+    cur.rendered(word);
+    // ` |` is written and taken back when nothing changed.
+    let bar = cur.pos;
+    cur.put(b" |");
+    changes(cur, machine, watched, info.peripheral, f);
     if let Some((address, old, new)) = info.scratch {
         if old != new {
-            sep(line);
-            line.push(b's');
-            push_dec(line, u64::from(address));
-            line.push(b'=');
-            push_word(line, new, digits);
+            cur.put(b" s");
+            cur.dec(u64::from(address));
+            cur.byte(b'=');
+            cur.word(new, f);
         }
     }
     if let Some((table, index)) = info.lookup {
-        sep(line);
-        line.extend_from_slice(b"@lookup=");
-        push_dec(line, u64::from(table));
-        line.push(b':');
-        push_dec(line, u64::from(index));
+        cur.put(b" @lookup=");
+        cur.dec(u64::from(table));
+        cur.byte(b':');
+        cur.dec(u64::from(index));
     }
+    if info.popped.is_some()
+        || info.output.is_some()
+        || info.strobe.is_some()
+        || info.halted
+        || info.sequencer_events.any()
+        || info.mailbox_empty_read
+    {
+        rare_events(cur, info, f);
+    }
+    if cur.pos == bar + 2 {
+        cur.pos = bar;
+    }
+}
+
+/// The events that few cycles have.
+#[cold]
+#[inline(never)]
+fn rare_events(cur: &mut Cursor, info: &CycleInfo, f: Format) {
     if let Some(w) = info.popped {
-        sep(line);
-        line.extend_from_slice(b"@pop=");
-        push_word(line, w, 8);
+        cur.put(b" @pop=");
+        cur.put(&hex8(w));
     }
     if let Some(w) = info.output {
-        sep(line);
-        line.extend_from_slice(b"@out=");
-        push_word(line, w, digits);
+        cur.put(b" @out=");
+        cur.word(w, f);
     }
     if let Some(s) = info.strobe {
-        sep(line);
-        line.extend_from_slice(b"@strobe=");
-        push_signs(line, &s.steps);
+        cur.put(b" @strobe=");
+        cur.signs(&s.steps);
     }
     if info.halted {
-        sep(line);
-        line.extend_from_slice(b"@halt");
+        cur.put(b" @halt");
     }
     let e = info.sequencer_events;
     for (on, name) in [
-        (e.push_on_full, &b"@push_on_full"[..]),
-        (e.pop_on_empty, b"@pop_on_empty"),
-        (e.empty_stack_read, b"@empty_stack_read"),
-        (info.mailbox_empty_read, b"@mailbox_empty"),
+        (e.push_on_full, &b" @push_on_full"[..]),
+        (e.pop_on_empty, b" @pop_on_empty"),
+        (e.empty_stack_read, b" @empty_stack_read"),
+        (info.mailbox_empty_read, b" @mailbox_empty"),
     ] {
         if on {
-            sep(line);
-            line.extend_from_slice(name);
+            cur.slice(name);
+        }
+    }
+}
+
+/// Appends ` name=value` for every watched value that changed, in print order, and brings
+/// `watched` up to `m`. Peripheral values are compared only when `peripheral`.
+#[inline(always)]
+fn changes(cur: &mut Cursor, m: &Machine, w: &mut Watched, peripheral: bool, f: Format) {
+    // The core values are compared with the machine in place (no copy of the whole state:
+    // this runs every traced cycle). A bit per changed register, in one pass the compiler can
+    // vectorize.
+    let ram = m.alu.registers();
+    let mut changed = 0u32;
+    for (r, (new, old)) in ram.iter().zip(&w.ram).enumerate() {
+        changed |= u32::from(new != old) << r;
+    }
+    while changed != 0 {
+        let r = changed.trailing_zeros() as usize;
+        changed &= changed - 1;
+        w.ram[r] = ram[r];
+        cur.name(n(&RAM_NAMES[r & 15]));
+        cur.word(ram[r], f);
+    }
+    let q = m.alu.q();
+    if q != w.q {
+        w.q = q;
+        cur.put(b" q=");
+        cur.word(q, f);
+    }
+    if m.status != w.sr {
+        w.sr = m.status;
+        cur.put(b" sr=");
+        cur.flags(m.status);
+    }
+    let cnt = m.seq.register();
+    if cnt != w.cnt {
+        w.cnt = cnt;
+        cur.put(b" cnt=");
+        cur.address(cnt);
+    }
+    let sp = m.seq.stack_pointer();
+    if sp != w.sp {
+        w.sp = sp;
+        cur.put(b" sp=");
+        cur.dec(u64::from(sp));
+    }
+    let tos = m.seq.tos();
+    if tos != w.tos {
+        w.tos = tos;
+        cur.put(b" tos=");
+        cur.address(tos);
+    }
+    if m.table.data != w.tab {
+        w.tab = m.table.data;
+        cur.put(b" tab=");
+        cur.word(w.tab, f);
+    }
+    if m.timer.tick != w.tick {
+        w.tick = m.timer.tick;
+        cur.put(b" tick=");
+        cur.byte(b'0' + u8::from(w.tick));
+    }
+    let mbox = m.mailbox.depth - m.mailbox.space();
+    if mbox != w.mbox {
+        w.mbox = mbox;
+        cur.put(b" mbox=");
+        cur.dec(mbox as u64);
+    }
+    if peripheral {
+        peripheral_changes(cur, m, w, f);
+    }
+}
+
+/// The values only peripheral words change.
+#[inline(never)]
+fn peripheral_changes(cur: &mut Cursor, m: &Machine, w: &mut Watched, f: Format) {
+    let old = *w;
+    w.capture_peripheral(m);
+    if w.period != old.period {
+        cur.put(b" period=");
+        cur.word(w.period, f);
+    }
+    if w.out != old.out {
+        cur.put(b" out=");
+        cur.word(w.out, f);
+    }
+    if w.fault != old.fault {
+        cur.put(b" fault=");
+        cur.word(w.fault, f);
+    }
+    if w.steps != old.steps {
+        cur.put(b" steps=");
+        cur.signs(&w.steps);
+    }
+    if w.err != old.err {
+        cur.put(b" err=");
+        cur.signs(&w.err);
+    }
+    if w.lev != old.lev {
+        cur.put(b" lev=");
+        cur.signs(&w.lev.map(|n| if n { -1 } else { 1 }));
+    }
+    for (j, (new, old)) in w.theta.iter().zip(&old.theta).enumerate() {
+        if new != old {
+            cur.name(n(&THETA_NAMES[j]));
+            cur.dec(u64::from(*new));
+        }
+    }
+    for (k, (new, old)) in w.k.iter().zip(&old.k).enumerate() {
+        if new != old {
+            cur.name(n(&K_NAMES[k]));
+            cur.dec(u64::from(*new));
+        }
+    }
+    for (j, (new, old)) in w.lo.iter().zip(&old.lo).enumerate() {
+        if new != old {
+            cur.put(b" lo");
+            cur.byte(b'1' + j as u8);
+            cur.byte(b'=');
+            cur.signed(i64::from(*new));
+        }
+    }
+    for (j, (new, old)) in w.hi.iter().zip(&old.hi).enumerate() {
+        if new != old {
+            cur.put(b" hi");
+            cur.byte(b'1' + j as u8);
+            cur.byte(b'=');
+            cur.signed(i64::from(*new));
         }
     }
 }
@@ -233,24 +730,34 @@ impl<W: Write> Observer for TextTrace<W> {
     }
 
     fn cycle(&mut self, info: &CycleInfo, machine: &Machine) -> Flow {
-        let digits = machine.width().bits() / 4;
         if !self.filter.shows(info.address) {
             self.watched.update(machine, info.peripheral, |_, _| {});
             return Flow::Continue;
         }
+        let digits = (machine.width().bits() / 4) as usize;
+        let f = Format {
+            digits,
+            shift: 32 - 4 * digits as u32,
+        };
         let a = usize::from(info.address) & (MICROSTORE_WORDS - 1);
+        let mut cur = Cursor {
+            buf: &mut self.buf,
+            pos: self.pos,
+        };
         format_line(
-            &mut self.buf,
+            &mut cur,
             info,
             machine,
             &mut self.watched,
-            digits,
+            f,
             (&self.prefix[a], &self.word[a]),
             &mut self.counter,
         );
-        self.buf.push(b'\n');
+        cur.byte(b'\n');
+        debug_assert!(cur.pos - self.pos <= self.room, "a line fits its room");
+        self.pos = cur.pos;
         self.lines += 1;
-        if self.buf.len() >= FLUSH_AT {
+        if self.pos >= FLUSH_AT {
             if let Err(e) = self.write_out() {
                 self.error = Some(e);
                 return Flow::Pause;
@@ -264,6 +771,74 @@ impl<W: Write> Observer for TextTrace<W> {
             return Err(e);
         }
         self.write_out()?;
-        self.out.flush()
+        match &mut self.sink {
+            Sink::Direct(w) => w.flush(),
+            Sink::Worker(worker) => worker.flush(),
+            Sink::Gone => Ok(()),
+        }
+    }
+}
+
+impl<W: Write> Drop for TextTrace<W> {
+    fn drop(&mut self) {
+        // A background trace dropped unfinished: its thread writes what it has and ends.
+        if let Sink::Worker(worker) = std::mem::replace(&mut self.sink, Sink::Gone) {
+            drop(worker.finish());
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hex8_matches_the_formatter() {
+        for v in [
+            0u32,
+            1,
+            9,
+            10,
+            15,
+            16,
+            0x1234_5678,
+            0x9abc_def0,
+            0xffff_ffff,
+            0x0a0b_0c0d,
+        ] {
+            assert_eq!(hex8(v), *format!("{v:08x}").as_bytes(), "{v:#x}");
+        }
+    }
+
+    #[test]
+    fn the_counter_counts_up_and_jumps() {
+        let mut c = Counter::new();
+        let mut buf = vec![0u8; 64];
+        let mut text = |v: u64| {
+            let mut cur = Cursor {
+                buf: &mut buf,
+                pos: 0,
+            };
+            c.put(&mut cur, v);
+            let n = cur.pos;
+            String::from_utf8(buf[..n].to_vec()).unwrap()
+        };
+        assert_eq!(text(0), "0");
+        for v in 1..=100_001 {
+            assert_eq!(text(v), v.to_string());
+        }
+        assert_eq!(text(7), "7");
+        for v in (WIDE - 3..WIDE + 3).chain([u64::MAX - 1, u64::MAX, 12, 13, 99, 100]) {
+            assert_eq!(text(v), v.to_string());
+        }
+    }
+
+    #[test]
+    fn the_compact_word_drops_four_field_names() {
+        assert_eq!(
+            compact_word("src=AB alu=ADD dst=RAMF a=1 b=2 sl=LOAD seq=CJP cc=Z ba=0x7 dsrc=TAB"),
+            "AB ADD RAMF a=1 b=2 sl=LOAD CJP cc=Z ba=0x7 dsrc=TAB"
+        );
+        assert_eq!(compact_word("nop"), "nop");
     }
 }
