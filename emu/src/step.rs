@@ -75,7 +75,8 @@ impl Machine {
     /// has been applied in full either way). The caller checks the fetch of the next word.
     pub(crate) fn step_full(&mut self, info: &mut CycleInfo) -> Option<Fault> {
         let address = self.pc;
-        let op = self.ops[usize::from(address)];
+        // Read in place (a copy of the whole `Op` costs more than the loads of the fields used).
+        let op = &self.ops[usize::from(address)];
         let mask = self.mask;
         let mut fault = None;
         let mut mailbox_empty_read = false;
@@ -121,7 +122,7 @@ impl Machine {
 
         // 2 and 5. The Am2901 word (Cn = `StatusRegister::carry_in(cin)`), the shift linkage and
         // the edge of RAM[B] and Q: `FastAlu` with this word's control (see `kernel`).
-        let result = (op.kernel_flags)(&mut self.alu, &op, d, pack_status(&self.status));
+        let result = (op.kernel_flags)(&mut self.alu, op, d, pack_status(&self.status));
         let y = result as u32;
         let flags = unpack_status((result >> 32) as u8);
         let flags = AluFlags {
@@ -143,9 +144,6 @@ impl Machine {
 
         // 7. The Am2910 and the pipeline register.
         let (seq_out, events) = self.seq.step(&inputs);
-        if events.any() {
-            fault = self.sequencer_events(events, address);
-        }
         self.pc = seq_out.y;
 
         // 8. The table unit, indexed by the counters before the edge.
@@ -238,6 +236,12 @@ impl Machine {
             }
         });
 
+        let peripheral = op.touches & (touch::SLOW | touch::STEP_FORMER | touch::BOARD) != 0;
+        let slow = op.touches & touch::SLOW != 0;
+        // The sequencer's fault comes first (counted after the word's last use of `op`).
+        if events.any() {
+            fault = self.sequencer_events(events, address).or(fault);
+        }
         *info = CycleInfo {
             cycle: self.cycle,
             address,
@@ -256,12 +260,12 @@ impl Machine {
             strobe,
             halted,
             scratch,
-            peripheral: op.touches & (touch::SLOW | touch::STEP_FORMER | touch::BOARD) != 0,
+            peripheral,
         };
         self.cycle += 1;
         // The live inputs change only through slow words (mailbox, angles, limits, timer) and
         // the timer's own tick.
-        if op.touches & touch::SLOW != 0 || self.timer.tick != tick_before || strobe.is_some() {
+        if slow || self.timer.tick != tick_before || strobe.is_some() {
             self.live_dirty = true;
         }
         fault

@@ -42,7 +42,7 @@ use isa::machine::{JOINTS, StatusRegister};
 use isa::microword::MICROSTORE_WORDS;
 use std::io::Write;
 
-/// Writes the text trace to `W`. Lines are built in a buffer of 1 MiB and written in whole
+/// Writes the text trace to `W`. Lines are built in a buffer of 256 KiB and written in whole
 /// buffers: by the tracing thread ([`TextTrace::new`]) or by a writer thread of the trace's
 /// own ([`TextTrace::in_background`]).
 pub struct TextTrace<W: Write> {
@@ -73,8 +73,9 @@ enum Sink<W: Write> {
     Gone,
 }
 
-/// Lines are written out once the buffer holds this much.
-const FLUSH_AT: usize = 1 << 20;
+/// Lines are written out once the buffer holds this much (256 KiB: to a file on this project's
+/// machine a little faster than 1 MiB, the source of the kernel's copy staying in the L2 cache).
+const FLUSH_AT: usize = 1 << 18;
 
 /// The most the changes and events of one line take (all of them at once take about 1100
 /// bytes), with the slack of the fixed-size copies.
@@ -175,7 +176,7 @@ impl<W: Write> TextTrace<W> {
 impl<W: Write + Send + 'static> TextTrace<W> {
     /// A trace of the cycles and addresses `filter` selects, written to `out` by a thread of
     /// its own: the running thread formats lines and hands full buffers over (at most four
-    /// buffers of about 1 MiB in flight, so memory stays flat; the running thread waits when
+    /// buffers of about 256 KiB in flight, so memory stays flat; the running thread waits when
     /// the writer falls behind). Give it the file itself: it writes in whole buffers.
     pub fn in_background(out: W, filter: TraceFilter) -> Self {
         TextTrace::with_sink(Sink::Worker(Worker::spawn(out, BUFFERS)), filter)
@@ -198,17 +199,24 @@ pub(crate) fn compact_word(text: &str) -> String {
     out
 }
 
-/// Eight lowercase hex digits of `v`, the most significant first.
-#[inline]
+/// Two lowercase hex digits per byte value, as the little-endian `u16` of their text.
+const HEX2: [u16; 256] = {
+    const HEX: &[u8; 16] = b"0123456789abcdef";
+    let mut t = [0u16; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = u16::from_le_bytes([HEX[i >> 4], HEX[i & 15]]);
+        i += 1;
+    }
+    t
+};
+
+/// Eight lowercase hex digits of `v`, the most significant first (formed in a register: four
+/// independent table reads, no stores to read back).
+#[inline(always)]
 pub(crate) fn hex8(v: u32) -> [u8; 8] {
-    // One nibble a byte, the most significant in the highest byte.
-    let x = u64::from(v);
-    let x = ((x & 0xFFFF_0000) << 16) | (x & 0xFFFF);
-    let x = ((x & 0x0000_FF00_0000_FF00) << 8) | (x & 0x0000_00FF_0000_00FF);
-    let x = ((x & 0x00F0_00F0_00F0_00F0) << 4) | (x & 0x000F_000F_000F_000F);
-    // 1 in the bytes whose nibble is 10 or more: those get `a`..`f` (0x61 = 0x30 + 10 + 0x27).
-    let letters = ((x + 0x0606_0606_0606_0606) >> 4) & 0x0101_0101_0101_0101;
-    (x + 0x3030_3030_3030_3030 + letters * 0x27).to_be_bytes()
+    let pair = |shift: u32| u64::from(HEX2[((v >> shift) & 0xFF) as usize]);
+    (pair(24) | pair(16) << 16 | pair(8) << 32 | pair(0) << 48).to_le_bytes()
 }
 
 /// Text rendered once and appended in fixed pieces of 32 bytes (constant-size copies, not a
@@ -242,14 +250,17 @@ impl Rendered {
     }
 }
 
-/// The cycle number as text, kept as sixteen decimal digits in one integer (a byte a digit,
-/// the last digit in the low byte, each stored as digit + 0xF6): consecutive cycle numbers cost
-/// an add and a fix-up of the bytes that carried, with no division and no byte store that a
-/// wide load of the text would have to wait for. Numbers of seventeen digits and more are
-/// formatted the usual way.
+/// The cycle number as text, kept as sixteen decimal digits in two integers of eight (a byte a
+/// digit, the last digit in the low byte, each stored as digit + 0xF6): consecutive cycle
+/// numbers cost an add and a fix-up of the bytes that carried, with no division and no byte
+/// store that a wide load of the text would have to wait for. Numbers of seventeen digits and
+/// more are formatted the usual way.
 #[derive(Clone, Debug)]
 struct Counter {
-    biased: u128,
+    /// The last eight digits.
+    lo: u64,
+    /// The eight before them.
+    hi: u64,
     len: u32,
     value: u64,
     /// `value` has more than sixteen digits.
@@ -257,16 +268,37 @@ struct Counter {
 }
 
 /// Digit 0 in every byte.
-const ZEROS: u128 = u128::from_ne_bytes([0xF6; 16]);
+const ZEROS: u64 = u64::from_ne_bytes([0xF6; 8]);
 /// From a biased digit to its ASCII code: 0xF6 + d - 0xC6 = 0x30 + d.
-const TO_ASCII: u128 = u128::from_ne_bytes([0xC6; 16]);
+const TO_ASCII: u64 = u64::from_ne_bytes([0xC6; 8]);
 /// The first number of seventeen digits.
 const WIDE: u64 = 10_000_000_000_000_000;
+
+/// `biased` plus one; the bytes at 0xFF (digit 9) carry and wrap to 0 and become digit 0
+/// again. Returns the sum and how many bytes carried (8: all, and the sum is all zeros).
+#[inline(always)]
+fn increment(biased: u64) -> (u64, u32) {
+    let y = biased.wrapping_add(1);
+    let carried = y.trailing_zeros() / 8;
+    let wrapped = if carried >= 8 {
+        u64::MAX
+    } else {
+        (1u64 << (8 * carried)) - 1
+    };
+    (y | (ZEROS & wrapped), carried)
+}
+
+/// The text of `digits` biased digits of `biased`, moved to the front.
+#[inline(always)]
+fn digits_text(biased: u64, digits: u32) -> [u8; 8] {
+    ((biased - TO_ASCII) << (8 * (8 - digits))).to_be_bytes()
+}
 
 impl Counter {
     fn new() -> Self {
         let mut c = Counter {
-            biased: ZEROS,
+            lo: ZEROS,
+            hi: ZEROS,
             len: 1,
             value: 0,
             wide: false,
@@ -275,6 +307,7 @@ impl Counter {
         c
     }
 
+    #[cold]
     fn set(&mut self, v: u64) {
         self.value = v;
         self.wide = v >= WIDE;
@@ -283,36 +316,60 @@ impl Counter {
         }
         let mut b = itoa::Buffer::new();
         let text = b.format(v).as_bytes();
-        self.biased = ZEROS;
+        let (mut lo, mut hi) = (ZEROS, ZEROS);
         for (i, d) in text.iter().rev().enumerate() {
-            self.biased += u128::from(d - b'0') << (8 * i);
+            let d = u64::from(d - b'0');
+            if i < 8 {
+                lo += d << (8 * i);
+            } else {
+                hi += d << (8 * (i - 8));
+            }
         }
+        (self.lo, self.hi) = (lo, hi);
         self.len = text.len() as u32;
     }
 
     /// Appends the text of `v`.
     #[inline(always)]
     fn put(&mut self, cur: &mut Cursor, v: u64) {
-        if v == self.value.wrapping_add(1) && !self.wide && self.biased != u128::MAX {
-            // Bytes at 0xFF (digit 9) carry and wrap to 0: they become digit 0 again.
-            let mut y = self.biased + 1;
-            let carried = y.trailing_zeros() / 8;
-            y |= ZEROS & ((1u128 << (8 * carried)) - 1);
-            self.len = self.len.max(carried + 1);
-            self.biased = y;
+        if v == self.value.wrapping_add(1) && !self.wide {
+            let (lo, carried) = increment(self.lo);
+            self.lo = lo;
             self.value = v;
+            if carried >= self.len.min(8) {
+                self.carry(carried);
+            }
         } else if v != self.value || self.wide {
             self.set(v);
-            if self.wide {
-                cur.dec(v);
-                return;
-            }
         }
-        let ascii = self.biased - TO_ASCII;
-        cur.put_n(
-            &(ascii << (8 * (16 - self.len))).to_be_bytes(),
-            self.len as usize,
-        );
+        if self.wide {
+            cur.dec(v);
+            return;
+        }
+        if self.len <= 8 {
+            cur.put_n(&digits_text(self.lo, self.len), self.len as usize);
+        } else {
+            cur.put_n(&digits_text(self.hi, self.len - 8), self.len as usize - 8);
+            cur.put(&digits_text(self.lo, 8));
+        }
+    }
+
+    /// The increment of `lo` carried through `carried` bytes, as far as the first digit or
+    /// beyond: one digit more, or a carry into `hi`.
+    #[cold]
+    fn carry(&mut self, carried: u32) {
+        if carried < 8 {
+            self.len = self.len.max(carried + 1);
+            return;
+        }
+        let (hi, hi_carried) = increment(self.hi);
+        if hi_carried >= 8 {
+            // Seventeen digits.
+            self.set(self.value);
+            return;
+        }
+        self.hi = hi;
+        self.len = self.len.max(9 + hi_carried);
     }
 }
 
@@ -794,6 +851,9 @@ mod tests {
 
     #[test]
     fn hex8_matches_the_formatter() {
+        for v in (0..=0xFFFFu32).chain((0..=0xFFFF).map(|v| v << 16 | 0x5a5a)) {
+            assert_eq!(hex8(v), *format!("{v:08x}").as_bytes(), "{v:#x}");
+        }
         for v in [
             0u32,
             1,
@@ -828,7 +888,12 @@ mod tests {
             assert_eq!(text(v), v.to_string());
         }
         assert_eq!(text(7), "7");
-        for v in (WIDE - 3..WIDE + 3).chain([u64::MAX - 1, u64::MAX, 12, 13, 99, 100]) {
+        for start in [99_999_990, 9_999_999_990, 99_999_999_999_990, WIDE - 10] {
+            for v in start..start + 20 {
+                assert_eq!(text(v), v.to_string());
+            }
+        }
+        for v in [u64::MAX - 1, u64::MAX, 12, 13, 99, 100] {
             assert_eq!(text(v), v.to_string());
         }
     }
