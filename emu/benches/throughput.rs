@@ -27,12 +27,23 @@ fn main() {
     let report = emu::bench::run_report(cycles, trace_cycles, &dir.join("trace.txt"))
         .expect("trace written");
     println!("{report}");
-    let sink = emu::bench::run_text_trace(trace_cycles, std::io::sink()).expect("no I/O");
-    println!(
-        "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s (formatted, written to io::sink)",
-        sink.cycles,
-        sink.elapsed.as_secs_f64(),
-        sink.rate() / 1e6
-    );
+    for (name, m) in [
+        (
+            "JSON lines",
+            emu::bench::run_json_trace(trace_cycles / 4, std::io::sink()),
+        ),
+        (
+            "VCD",
+            emu::bench::run_vcd_trace(trace_cycles / 4, std::io::sink()),
+        ),
+    ] {
+        let m = m.expect("no I/O");
+        println!(
+            "{name}: {} cycles in {:.3} s = {:.1} M cycles/s (to io::sink)",
+            m.cycles,
+            m.elapsed.as_secs_f64(),
+            m.rate() / 1e6
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -7,7 +7,7 @@ use crate::machine::{Machine, Options};
 use crate::observe::Observer;
 use crate::program::Program;
 use crate::run::RunLimits;
-use crate::trace::{TextTrace, TraceFilter};
+use crate::trace::{JsonTrace, TextTrace, TraceFilter, VcdTrace};
 use isa::am2901::{Destination as Dst, Function as Fun, Source as Src};
 use isa::am2910::Instruction as Seq;
 use isa::machine::MachineConfig;
@@ -183,14 +183,44 @@ pub fn run_text_trace_background<W: Write + Send + 'static>(
     time_trace(cycles, TextTrace::in_background(out, TraceFilter::all()))
 }
 
+/// Runs the workload for `cycles` cycles writing the JSON lines trace to `out`.
+pub fn run_json_trace<W: Write>(cycles: u64, out: W) -> std::io::Result<Measurement> {
+    time_trace(cycles, JsonTrace::new(out, TraceFilter::all()))
+}
+
+/// Runs the workload for `cycles` cycles writing the VCD to `out`.
+pub fn run_vcd_trace<W: Write>(cycles: u64, out: W) -> std::io::Result<Measurement> {
+    let clock = MachineConfig::default().clock_hz;
+    time_trace(cycles, VcdTrace::new(out, TraceFilter::all(), clock, 32))
+}
+
 /// Times a run of `cycles` cycles with `trace` and its `finish` (everything written).
-fn time_trace<W: Write>(cycles: u64, mut trace: TextTrace<W>) -> std::io::Result<Measurement> {
+fn time_trace(cycles: u64, mut trace: impl Observer) -> std::io::Result<Measurement> {
     let mut m = workload_machine();
     let t = Instant::now();
     m.run(&mut (), &mut trace, RunLimits::until(cycles));
     trace.finish(&m)?;
     Ok(Measurement {
         cycles: m.cycles(),
+        elapsed: t.elapsed(),
+    })
+}
+
+/// Writes `bytes` zero bytes to a new file at `path` in chunks of 256 KiB (the text trace's),
+/// timed from the creation to the close; `cycles` of the result counts bytes.
+pub fn write_zeros(path: &std::path::Path, bytes: u64) -> std::io::Result<Measurement> {
+    let chunk = vec![0u8; 1 << 18];
+    let t = Instant::now();
+    let mut file = std::fs::File::create(path)?;
+    let mut left = bytes;
+    while left > 0 {
+        let n = left.min(chunk.len() as u64) as usize;
+        file.write_all(&chunk[..n])?;
+        left -= n as u64;
+    }
+    drop(file);
+    Ok(Measurement {
+        cycles: bytes,
         elapsed: t.elapsed(),
     })
 }
@@ -209,10 +239,19 @@ pub struct Report {
     pub short: Measurement,
     /// Untraced, the full run.
     pub long: Measurement,
-    /// Text trace written to the trace file (by a writer thread).
+    /// Text trace written to the trace file by the running thread (as `uemu run --trace`).
     pub traced: Measurement,
+    /// Text trace written to the trace file by a writer thread of its own
+    /// ([`TextTrace::in_background`]).
+    pub traced_background: Measurement,
     /// Size of the trace file, bytes.
     pub trace_bytes: u64,
+    /// The same number of bytes (zeros) written to the same path in the trace's chunks: the
+    /// file system's own rate, which bounds the trace's (`Measurement::cycles` holds bytes).
+    pub disk: Measurement,
+    /// Text trace formatted by the running thread and written to `io::sink`: stepping and
+    /// formatting alone.
+    pub sink: Measurement,
     /// Where the trace went.
     pub trace_path: std::path::PathBuf,
     /// Peak resident set (KiB) at the start, after the short run, after the long run, after the
@@ -221,7 +260,9 @@ pub struct Report {
 }
 
 /// Runs the benchmark: `cycles` untraced (and a hundredth of that first), then `trace_cycles`
-/// writing the text trace to `trace_path` (left in place for the caller).
+/// writing the text trace to `trace_path` from the running thread (as `uemu run --trace` does),
+/// again from a writer thread, then as many zero bytes to the same path (the file system's own
+/// rate; the file is removed after each run), and the text trace to `io::sink`.
 pub fn run_report(
     cycles: u64,
     trace_cycles: u64,
@@ -232,14 +273,24 @@ pub fn run_report(
     let after_short = peak_rss_kib();
     let long = run_untraced(cycles);
     let after_long = peak_rss_kib();
-    let file = std::fs::File::create(trace_path)?;
-    let traced = run_text_trace_background(trace_cycles, file)?;
+    let traced = run_text_trace(trace_cycles, std::fs::File::create(trace_path)?)?;
     let trace_bytes = std::fs::metadata(trace_path).map(|m| m.len()).unwrap_or(0);
+    // Each file goes before the next run writes as much again.
+    std::fs::remove_file(trace_path)?;
+    let file = std::fs::File::create(trace_path)?;
+    let traced_background = run_text_trace_background(trace_cycles, file)?;
+    std::fs::remove_file(trace_path)?;
+    let disk = write_zeros(trace_path, trace_bytes)?;
+    std::fs::remove_file(trace_path)?;
+    let sink = run_text_trace(trace_cycles, std::io::sink())?;
     Ok(Report {
         short,
         long,
         traced,
+        traced_background,
         trace_bytes,
+        disk,
+        sink,
         trace_path: trace_path.to_path_buf(),
         rss_kib: [start, after_short, after_long, peak_rss_kib()],
     })
@@ -270,6 +321,30 @@ impl std::fmt::Display for Report {
             self.trace_bytes / 1_000_000,
             self.trace_bytes as f64 / self.traced.cycles.max(1) as f64,
             self.trace_path.display()
+        )?;
+        writeln!(
+            f,
+            "             {} cycles in {:.3} s = {:.1} M cycles/s (the same, from a writer thread)",
+            self.traced_background.cycles,
+            self.traced_background.elapsed.as_secs_f64(),
+            self.traced_background.rate() / 1e6
+        )?;
+        let line = self.trace_bytes as f64 / self.traced.cycles.max(1) as f64;
+        writeln!(
+            f,
+            "disk:        {} MB of zeros in {:.3} s = {:.0} MB/s (= {:.1} M lines/s of {:.1} bytes)",
+            self.disk.cycles / 1_000_000,
+            self.disk.elapsed.as_secs_f64(),
+            self.disk.rate() / 1e6,
+            self.disk.rate() / line.max(1.0) / 1e6,
+            line
+        )?;
+        writeln!(
+            f,
+            "text trace:  {} cycles in {:.3} s = {:.1} M cycles/s (formatted, written to io::sink)",
+            self.sink.cycles,
+            self.sink.elapsed.as_secs_f64(),
+            self.sink.rate() / 1e6
         )?;
         let [start, short, long, trace] = self.rss_kib;
         write!(

@@ -301,7 +301,8 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         Some(path) => {
             let out = create(path)?;
             Some(match args.trace_format {
-                TraceFormat::Text => Box::new(TextTrace::in_background(out, filter)),
+                // The text trace writes whole buffers of its own: the file itself, no BufWriter.
+                TraceFormat::Text => Box::new(TextTrace::new(out.into_parts().0, filter)),
                 TraceFormat::Json => Box::new(JsonTrace::new(out, filter)),
                 TraceFormat::Vcd => Box::new(VcdTrace::new(
                     out,
