@@ -554,7 +554,7 @@ fn n(t: &([u8; 8], usize)) -> (&[u8; 8], usize) {
 
 /// Appends one line of the text trace (without the newline) from the rendered prefix and
 /// word of its address, and brings `watched` up to date.
-#[inline]
+#[inline(always)]
 fn format_line(
     cur: &mut Cursor,
     info: &CycleInfo,
@@ -652,8 +652,17 @@ fn changes(cur: &mut Cursor, m: &Machine, w: &mut Watched, peripheral: bool, f: 
     // vectorize.
     let ram = m.alu.registers();
     let mut changed = 0u32;
-    for (r, (new, old)) in ram.iter().zip(&w.ram).enumerate() {
-        changed |= u32::from(new != old) << r;
+    // Four registers at a time: one wide comparison a group, the bits only for a group that
+    // differs (a word writes at most one register). The ranges are four long: the fallbacks
+    // are never taken.
+    for g in 0..4 {
+        let new: &[u32; 4] = ram[4 * g..4 * g + 4].try_into().unwrap_or(&[0; 4]);
+        let old: &[u32; 4] = w.ram[4 * g..4 * g + 4].try_into().unwrap_or(&[0; 4]);
+        if new != old {
+            for (r, (n, o)) in new.iter().zip(old).enumerate() {
+                changed |= u32::from(n != o) << (4 * g + r);
+            }
+        }
     }
     while changed != 0 {
         let r = changed.trailing_zeros() as usize;
