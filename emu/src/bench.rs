@@ -206,6 +206,14 @@ fn time_trace(cycles: u64, mut trace: impl Observer) -> std::io::Result<Measurem
     })
 }
 
+/// Removes `path` when it is a regular file (never a device such as `/dev/null`).
+pub fn remove_regular_file(path: &std::path::Path) -> std::io::Result<()> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.is_file() => std::fs::remove_file(path),
+        _ => Ok(()),
+    }
+}
+
 /// Writes `bytes` zero bytes to a new file at `path` in chunks of 256 KiB (the text trace's),
 /// timed from the creation to the close; `cycles` of the result counts bytes.
 pub fn write_zeros(path: &std::path::Path, bytes: u64) -> std::io::Result<Measurement> {
@@ -276,12 +284,12 @@ pub fn run_report(
     let traced = run_text_trace(trace_cycles, std::fs::File::create(trace_path)?)?;
     let trace_bytes = std::fs::metadata(trace_path).map(|m| m.len()).unwrap_or(0);
     // Each file goes before the next run writes as much again.
-    std::fs::remove_file(trace_path)?;
+    remove_regular_file(trace_path)?;
     let file = std::fs::File::create(trace_path)?;
     let traced_background = run_text_trace_background(trace_cycles, file)?;
-    std::fs::remove_file(trace_path)?;
+    remove_regular_file(trace_path)?;
     let disk = write_zeros(trace_path, trace_bytes)?;
-    std::fs::remove_file(trace_path)?;
+    remove_regular_file(trace_path)?;
     let sink = run_text_trace(trace_cycles, std::io::sink())?;
     Ok(Report {
         short,

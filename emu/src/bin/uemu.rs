@@ -417,6 +417,6 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     let report = emu::bench::run_report(args.cycles, args.trace_cycles, &args.trace_file)
         .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
     println!("{report}");
-    let _ = std::fs::remove_file(&args.trace_file);
+    let _ = emu::bench::remove_regular_file(&args.trace_file);
     Ok(ExitCode::SUCCESS)
 }
