@@ -173,10 +173,13 @@ impl<O: Observer + ?Sized> Observer for Box<O> {
 }
 
 /// Several observers at once, each seeing only the cycles it wants and the events of its own
-/// marks.
+/// marks. Each observer's [`Observer::interest`] is asked again when its last answer runs out,
+/// at every [`Observer::begin`], and after it asked for a pause (as a run asks its observer).
 #[derive(Default)]
 pub struct Observers<'a> {
     list: Vec<&'a mut dyn Observer>,
+    /// The last answer of each observer's `interest`.
+    interest: Vec<Interest>,
     /// The union of the observers' marks.
     marks: Vec<u16>,
 }
@@ -195,6 +198,8 @@ impl<'a> Observers<'a> {
             }
         }
         self.list.push(observer);
+        // Asked at the first cycle.
+        self.interest.push(Interest::Idle { until: 0 });
     }
 }
 
@@ -216,8 +221,9 @@ impl Observer for Observers<'_> {
 
     fn begin(&mut self, machine: &Machine) {
         let cycle = machine.cycles();
-        for o in &mut self.list {
-            if o.interest(cycle).is_active() {
+        for (o, interest) in self.list.iter_mut().zip(&mut self.interest) {
+            *interest = o.interest(cycle);
+            if interest.is_active() {
                 o.begin(machine);
             }
         }
@@ -225,9 +231,14 @@ impl Observer for Observers<'_> {
 
     fn cycle(&mut self, info: &CycleInfo, machine: &Machine) -> Flow {
         let mut flow = Flow::Continue;
-        for o in &mut self.list {
-            if o.interest(info.cycle).is_active() && o.cycle(info, machine) == Flow::Pause {
+        for (o, interest) in self.list.iter_mut().zip(&mut self.interest) {
+            if info.cycle >= interest.until() {
+                *interest = o.interest(info.cycle);
+            }
+            if interest.is_active() && o.cycle(info, machine) == Flow::Pause {
                 flow = Flow::Pause;
+                // Its wishes may change with what made it pause.
+                *interest = Interest::Idle { until: 0 };
             }
         }
         flow

@@ -384,3 +384,30 @@ fn a_failing_writer_stops_the_trace_with_its_error() {
         assert!(out.taken <= 3_000_000);
     }
 }
+
+#[test]
+fn observers_together_see_their_own_windows() {
+    let b = program();
+    let mut m = machine(&b);
+    let window = |from_cycle, to_cycle| TraceFilter {
+        from_cycle,
+        to_cycle,
+        addresses: None,
+    };
+    let mut all = TextTrace::new(Vec::new(), TraceFilter::all());
+    let mut early = TextTrace::new(Vec::new(), window(2, 6));
+    let mut late = TextTrace::new(Vec::new(), window(9, 12));
+    let mut obs = Observers::new();
+    obs.push(&mut all);
+    obs.push(&mut early);
+    obs.push(&mut late);
+    m.run(&mut Recorder::new(), &mut obs, RunLimits::until(1000));
+    drop(obs);
+    let all = String::from_utf8(all.into_inner()).unwrap();
+    let lines: Vec<&str> = all.lines().collect();
+    assert!(lines.len() > 12);
+    let early = String::from_utf8(early.into_inner()).unwrap();
+    let late = String::from_utf8(late.into_inner()).unwrap();
+    assert_eq!(early.lines().collect::<Vec<_>>(), lines[2..6]);
+    assert_eq!(late.lines().collect::<Vec<_>>(), lines[9..12]);
+}
