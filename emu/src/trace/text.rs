@@ -178,6 +178,10 @@ impl<W: Write + Send + 'static> TextTrace<W> {
     /// its own: the running thread formats lines and hands full buffers over (at most four
     /// buffers of about 256 KiB in flight, so memory stays flat; the running thread waits when
     /// the writer falls behind). Give it the file itself: it writes in whole buffers.
+    ///
+    /// On the project's 2-CPU machine this measured no faster than [`TextTrace::new`] (the
+    /// scheduler runs the writer on the running thread's CPU; `emu/README.md`, "Speed"), so the
+    /// CLI writes from the running thread.
     pub fn in_background(out: W, filter: TraceFilter) -> Self {
         TextTrace::with_sink(Sink::Worker(Worker::spawn(out, BUFFERS)), filter)
     }
