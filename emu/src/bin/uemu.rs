@@ -301,7 +301,8 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         Some(path) => {
             let out = create(path)?;
             Some(match args.trace_format {
-                TraceFormat::Text => Box::new(TextTrace::new(out, filter)),
+                // The text trace writes whole buffers of its own: the file itself, no BufWriter.
+                TraceFormat::Text => Box::new(TextTrace::new(out.into_parts().0, filter)),
                 TraceFormat::Json => Box::new(JsonTrace::new(out, filter)),
                 TraceFormat::Vcd => Box::new(VcdTrace::new(
                     out,
@@ -416,6 +417,6 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     let report = emu::bench::run_report(args.cycles, args.trace_cycles, &args.trace_file)
         .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
     println!("{report}");
-    let _ = std::fs::remove_file(&args.trace_file);
+    let _ = emu::bench::remove_regular_file(&args.trace_file);
     Ok(ExitCode::SUCCESS)
 }
