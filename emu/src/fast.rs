@@ -698,6 +698,9 @@ impl Machine {
                     let mut ended = None;
                     if let Some(block) = compiled {
                         let (outcome, done) = core.run_compiled(&block, end - cycle);
+                        if let Some(j) = jit.as_deref_mut() {
+                            j.cycles += done;
+                        }
                         if marked && done > 1 {
                             // A marked word is alone in its block: the code went on past it at
                             // the next cycle, to unmarked words.

@@ -326,6 +326,8 @@ pub(crate) struct Jit {
     pub blocks_compiled: u64,
     /// Calls of compiled blocks.
     pub calls: u64,
+    /// Cycles run by compiled code.
+    pub cycles: u64,
 }
 
 /// `Jit::hits` at which a block looks for code another machine compiled.
@@ -362,6 +364,7 @@ impl Jit {
             turn,
             blocks_compiled: 0,
             calls: 0,
+            cycles: 0,
         })
     }
 
@@ -1701,6 +1704,7 @@ impl Slot {
                 crate::machine::JitStats {
                     blocks_compiled: j.blocks_compiled,
                     calls: j.calls,
+                    cycles: j.cycles,
                 }
             })
     }

@@ -123,6 +123,8 @@ pub struct JitStats {
     pub blocks_compiled: u64,
     /// Entries of compiled blocks (each runs a block, or its part up to a guard that left it).
     pub calls: u64,
+    /// Cycles those entries ran in native code (of [`Machine::cycles`]).
+    pub cycles: u64,
 }
 
 /// A machine fault: the run cannot go on.
