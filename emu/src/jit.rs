@@ -491,8 +491,10 @@ impl Code {
 fn new_module() -> Option<JITModule> {
     let mut flags = settings::builder();
     flags.set("opt_level", "speed").ok()?;
-    // The verifier costs a good part of the compile time; the property tests run the code.
-    flags.set("enable_verifier", "false").ok()?;
+    // The verifier costs a good part of the compile time: it checks the IR in builds with debug
+    // assertions (the tests, which also run the code against the reference), not in release.
+    let verify = if cfg!(debug_assertions) { "true" } else { "false" };
+    flags.set("enable_verifier", verify).ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
     let isa = cranelift_native::builder()
