@@ -493,7 +493,11 @@ fn new_module() -> Option<JITModule> {
     flags.set("opt_level", "speed").ok()?;
     // The verifier costs a good part of the compile time: it checks the IR in builds with debug
     // assertions (the tests, which also run the code against the reference), not in release.
-    let verify = if cfg!(debug_assertions) { "true" } else { "false" };
+    let verify = if cfg!(debug_assertions) {
+        "true"
+    } else {
+        "false"
+    };
     flags.set("enable_verifier", verify).ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
