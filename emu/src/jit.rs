@@ -1,29 +1,35 @@
 //! Native code for hot blocks: the block compiler of the fast loop, on Cranelift.
 //!
 //! A block ([`crate::block`]) that the fast loop has entered whole [`Options::jit_threshold`]
-//! times is translated into one native function over a [`State`] the loop fills for the call:
-//! pointers to the Am2901's RAM and Q (`FastAlu::words_mut_32`), the angle sums and K registers,
-//! the angle counters, the scratchpad, the step former's latches and the table sockets, and the
-//! status register, the table data register, the single pipeline stage, `table_busy`, the live
-//! bits and the Am2910 register by value. The function executes the words one by one as
+//! times is translated, with the blocks it leads to (a region of at most `REGION_WORDS` words,
+//! `REGION_DEPTH` levels of blocks after the entry's), into one native function over a
+//! [`State`] the loop fills for the call: pointers to the Am2901's RAM and Q
+//! (`FastAlu::words_mut_32`), the angle sums and K registers, the angle counters, the
+//! scratchpad, the step former's latches, the table sockets and the Am2910's stack, and by value
+//! the status register, the table data register, the single pipeline stage, `table_busy`, the
+//! live bits, the Am2910's register and stack pointer. The function executes the words one by one as
 //! `Core::datapath` does, its guards as the loop does (the case from the status before the
-//! guard's edge and the register, the register action after the datapath, and a return when the
-//! case leaves the block), and the last word's datapath with its condition taken before its edge;
-//! the loop does the rest of the last word (its strobe, the next address, the Am2910) as for an
-//! interpreted block. Marks, idles, faults, strobes, host calls and traces stay in Rust.
+//! guard's edge and the register, the register action after the datapath), the blocks' ends as
+//! the loop or the Am2910 would (static next addresses, four-case choices, stack actions, a
+//! register value compared with the values the program loads), and loops back to its entry
+//! while the budget holds another pass. It returns to the loop at a strobe, at a next address
+//! it does not compile (an idle or marked word, a word of the full step, a stack value), at the
+//! end of the budget, and before any Am2910 edge that would raise a data-sheet event. Marks,
+//! idles, faults, strobes, host calls and traces stay in Rust.
 //!
 //! Everything about the words is a constant of the code: the Am2901 control (the function's
 //! formulas are `FastAlu::evaluate_in`'s, with its selection masks folded), D, the shift
 //! linkage, the condition's truth table, the lookup's index adder (`fast::table_index`, its
 //! reduction modulo the turn included), the step former's tables, the guard's four cases. The
-//! Am2901 registers used by the block live in machine registers for the call; the table pipeline
-//! is followed at compile time after the block's first lookup (which stage holds a lookup, how
-//! many clocks keep it busy), so a table word costs a load and a few moves.
+//! table pipeline is followed at compile time after the block's first lookup (which stage
+//! holds a lookup, how many clocks keep it busy), so a table word costs a load and a few moves.
 //!
 //! Only the 32-bit board with the single-stage pipeline (table latency 2) is compiled; other
-//! configurations keep the interpreter. The code is owned by the machine's [`Jit`] and freed with
-//! it; forgetting the blocks (`Machine::blocks_changed`) drops the module too, so its memory is
-//! bounded by one function per block entry. The module is the only unsafe code of the crate.
+//! configurations keep the interpreter. Machines of the same program (the same decoded words,
+//! sockets and turn: `program_key`) share one module ([`Shared`]), which is freed when the last
+//! machine holding it and the cache of recent programs let it go; forgetting the blocks
+//! (`Machine::blocks_changed`) lets a machine's hold go. At most one function per block entry
+//! and program: memory stays bounded. The module is the only unsafe code of the crate.
 //!
 //! [`Options::jit_threshold`]: crate::Options::jit_threshold
 
