@@ -76,6 +76,9 @@ struct RunArgs {
     /// Make Am2910 stack overflow/underflow and empty-mailbox reads faults instead of counting them.
     #[arg(long)]
     strict: bool,
+    /// Interpret every block: no native code for hot blocks (the same behaviour, slower).
+    #[arg(long)]
+    no_jit: bool,
     /// Words for the host mailbox (whitespace separated, # comments), fed as the FIFO frees.
     #[arg(long, value_name = "WORDS.txt")]
     mailbox_file: Option<PathBuf>,
@@ -125,6 +128,9 @@ struct BenchArgs {
     /// Where the text trace goes.
     #[arg(long, default_value = "target/uemu-bench-trace.txt")]
     trace_file: PathBuf,
+    /// Interpret every block of the untraced runs (no native code for hot blocks).
+    #[arg(long)]
+    no_jit: bool,
 }
 
 fn parse_count(s: &str) -> Result<u64, String> {
@@ -204,6 +210,8 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         program,
         Options {
             strict: args.strict,
+            jit: !args.no_jit,
+            ..Options::default()
         },
     )
     .map_err(|e| Usage(format!("machine configuration: {e}")))?;
@@ -414,8 +422,13 @@ fn bench(args: BenchArgs) -> Result<ExitCode, Usage> {
     {
         let _ = std::fs::create_dir_all(parent);
     }
-    let report = emu::bench::run_report(args.cycles, args.trace_cycles, &args.trace_file)
-        .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
+    let options = Options {
+        jit: !args.no_jit,
+        ..Options::default()
+    };
+    let report =
+        emu::bench::run_report_with(args.cycles, args.trace_cycles, &args.trace_file, options)
+            .map_err(|e| Usage(format!("{}: {e}", args.trace_file.display())))?;
     println!("{report}");
     let _ = emu::bench::remove_regular_file(&args.trace_file);
     Ok(ExitCode::SUCCESS)
