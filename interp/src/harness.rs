@@ -216,9 +216,11 @@ pub struct MachineRun {
     pub outputs: Vec<(u64, u32)>,
     /// Emulation time, seconds.
     pub wall_seconds: f64,
+    /// What the emulator's block compiler did (`emu::Machine::jit_stats`).
+    pub jit: emu::JitStats,
 }
 
-/// Runs the job's words on a machine built for `model`'s profile.
+/// Runs the job's words on a machine built for `model`'s profile, in strict mode.
 pub fn run_words(
     program: &Microprogram,
     model: &Interpolator,
@@ -226,14 +228,34 @@ pub fn run_words(
     max_cycles: u64,
     observer: &mut dyn emu::Observer,
 ) -> Result<MachineRun, HarnessError> {
+    run_words_with(
+        program,
+        model,
+        words,
+        max_cycles,
+        observer,
+        Options::strict(),
+    )
+}
+
+/// [`run_words`] with these emulator options (the tests compare the block compiler with the
+/// interpreter on the real microprogram).
+pub fn run_words_with(
+    program: &Microprogram,
+    model: &Interpolator,
+    words: Vec<u32>,
+    max_cycles: u64,
+    observer: &mut dyn emu::Observer,
+    options: Options,
+) -> Result<MachineRun, HarnessError> {
     let config = MachineConfig {
         counts_per_turn: model.profile.counts_per_turn,
         clock_hz: u64::from(model.profile.clock_hz),
         ..MachineConfig::default()
     };
     let prog = Program::new(program.image.clone(), Some(program.symbols.clone()));
-    let mut m = Machine::new(config, prog, Options::strict())
-        .map_err(|e| HarnessError::Machine(e.to_string()))?;
+    let mut m =
+        Machine::new(config, prog, options).map_err(|e| HarnessError::Machine(e.to_string()))?;
     for t in model.tables.iter() {
         m.set_table(t.slot as usize, t.words.clone())
             .map_err(|e| HarnessError::Machine(e.to_string()))?;
@@ -253,6 +275,7 @@ pub fn run_words(
         fault: m.fault_register(),
         outputs: host.outputs.clone(),
         wall_seconds,
+        jit: m.jit_stats(),
     })
 }
 

@@ -2,8 +2,9 @@
 //! budget, bounded statically, faults, and the generated code kept fresh.
 
 use interp::harness::{
-    IterationMeter, Microprogram, compare, job_words, run_words, static_arc_iteration_bound,
-    static_iteration_bound, static_line_iteration_bound, static_settle_bound, static_setup_bound,
+    IterationMeter, Microprogram, compare, job_words, run_words, run_words_with,
+    static_arc_iteration_bound, static_iteration_bound, static_line_iteration_bound,
+    static_settle_bound, static_setup_bound,
 };
 use robot::job::{Job, default_suite};
 use robot::kinematics::Geometry;
@@ -412,6 +413,64 @@ fn microprogram_matches_the_golden_model_on_random_reachable_jobs() {
                 j.name
             );
             assert_eq!(compare(&model_run, &machine), None, "{} {}", p.name, j.name);
+        }
+    }
+}
+
+#[test]
+fn compiled_code_runs_the_real_microprogram_as_the_interpreter_does() {
+    // The block compiler (emu's JIT) on from the first entry of every block, against the
+    // interpreter alone, on lines, arcs and random jobs of both profiles, with the iteration
+    // meter's marks: the same strobes at the same cycles, outputs, stop, fault and iteration
+    // cycles, and a good share of the cycles ran in native code, so this cannot pass with the
+    // JIT bypassed (measured: 48 to 52% in paper, whose idle waits, a quarter of its cycles,
+    // are fast-forwarded by the loop; 83 to 85% in precision).
+    let set = interp::design::random_set(20, 1985, 500.0);
+    let random: Vec<Job> = set.into_iter().take(2).collect();
+    for p in [Profile::paper(), Profile::precision()] {
+        let m = model(&p);
+        let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+        let jobs = [job("diagonal-space-100"), job("arc-xy-cw-50")]
+            .into_iter()
+            .chain(random.iter().cloned());
+        for j in jobs {
+            let model_run = m.run(&j, Form::Fixed).expect("model");
+            let limit = (model_run.records.len() as u64 + 100) * 4 * 100 + 100_000;
+            let go = |options: emu::Options| {
+                let words = job_words(&j, &m, &program).expect("words");
+                let mut meter = IterationMeter::new(&program).expect("meter");
+                let run = run_words_with(&program, &m, words, limit, &mut meter, options)
+                    .expect("machine");
+                (run, meter.iterations)
+            };
+            let (native, native_iterations) = go(emu::Options {
+                jit: true,
+                jit_threshold: 1,
+                ..emu::Options::strict()
+            });
+            let (interpreted, interpreted_iterations) = go(emu::Options {
+                jit: false,
+                ..emu::Options::strict()
+            });
+            let what = format!("{} {}", p.name, j.name);
+            assert_eq!(native.stop, emu::StopReason::Halted, "{what}");
+            assert_eq!(native.stop, interpreted.stop, "{what}");
+            assert_eq!(native.cycles, interpreted.cycles, "{what}");
+            assert_eq!(native.fault, interpreted.fault, "{what}");
+            assert_eq!(native.outputs, interpreted.outputs, "{what}");
+            assert!(
+                native.strobes == interpreted.strobes,
+                "{what}: strobes differ"
+            );
+            assert_eq!(native_iterations, interpreted_iterations, "{what}");
+            assert_eq!(compare(&model_run, &native), None, "{what}");
+            assert_eq!(interpreted.jit.cycles, 0, "{what}");
+            let share = native.jit.cycles as f64 / native.cycles as f64;
+            assert!(
+                share > 0.4,
+                "{what}: {:.0}% of the cycles ran native",
+                share * 100.0
+            );
         }
     }
 }
