@@ -45,8 +45,9 @@ use cranelift_codegen::settings::{self, Configurable};
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext, Variable};
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{Module, default_libcall_names};
-use isa::am2901::{Destination, Function, Load};
+use isa::am2901::{Destination, Load, function_row};
 use isa::am2910::ADDRESS_MASK;
+use isa::machine::ShiftSource;
 use isa::microword::{DSource, Linkage, MICROSTORE_WORDS, YDest};
 use std::mem::offset_of;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -698,16 +699,22 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.b.ins().iconst(types::I32, i64::from(v as i32))
     }
 
-    /// The whole function: entry loads, the loop header, the blocks, the exit block.
-    fn function(mut self, words: &[Op], frontend: cranelift_codegen::isa::TargetFrontendConfig) {
-        for (var, off) in [
+    /// The 32-bit scalars of `State` held in variables for the call, with their offsets: loaded
+    /// at the entry, stored at the exit.
+    fn scalars(&self) -> [(Variable, usize); 6] {
+        [
             (self.sr, offset_of!(State, sr)),
             (self.data, offset_of!(State, data)),
             (self.busy, offset_of!(State, busy)),
             (self.live, offset_of!(State, live)),
             (self.reg, offset_of!(State, reg)),
             (self.sp, offset_of!(State, sp)),
-        ] {
+        ]
+    }
+
+    /// The whole function: entry loads, the loop header, the blocks, the exit block.
+    fn function(mut self, words: &[Op], frontend: cranelift_codegen::isa::TargetFrontendConfig) {
+        for (var, off) in self.scalars() {
             let v = self.field(types::I32, off);
             self.b.def_var(var, v);
         }
@@ -725,14 +732,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let outcome = self.b.append_block_param(exit, types::I64);
         let done = self.b.append_block_param(exit, types::I64);
         self.b.switch_to_block(exit);
-        for (var, off) in [
-            (self.sr, offset_of!(State, sr)),
-            (self.data, offset_of!(State, data)),
-            (self.busy, offset_of!(State, busy)),
-            (self.live, offset_of!(State, live)),
-            (self.reg, offset_of!(State, reg)),
-            (self.sp, offset_of!(State, sp)),
-        ] {
+        for (var, off) in self.scalars() {
             let v = self.b.use_var(var);
             self.set_field(v, off);
         }
@@ -821,15 +821,21 @@ impl<'f, 'p> Emitter<'f, 'p> {
             if i + 1 == distinct.len() {
                 self.go(t, k, depth, strobe);
             } else {
-                let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
-                let here = self.b.create_block();
-                let other = self.b.create_block();
-                self.b.ins().brif(is, here, &[], other, &[]);
-                self.enter(here);
-                self.go(t, k, depth, strobe);
-                self.enter(other);
+                self.go_when(next, t, k, depth, strobe);
             }
         }
+    }
+
+    /// Goes on at `t` ([`go`](Self::go)) when the run-time next address `next` is `t`; the code
+    /// after this is the other case's.
+    fn go_when(&mut self, next: Value, t: u16, k: u64, depth: u32, strobe: bool) {
+        let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
+        let here = self.b.create_block();
+        let other = self.b.create_block();
+        self.b.ins().brif(is, here, &[], other, &[]);
+        self.enter(here);
+        self.go(t, k, depth, strobe);
+        self.enter(other);
     }
 
     /// After a word that strobed, the fast loop takes over at `next` (it hands the event to
@@ -1041,13 +1047,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let saved = self.pipe;
                 for &t in &candidates {
                     self.pipe = saved;
-                    let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
-                    let here = self.b.create_block();
-                    let other = self.b.create_block();
-                    self.b.ins().brif(is, here, &[], other, &[]);
-                    self.enter(here);
-                    self.go(t, k, depth, strobe);
-                    self.enter(other);
+                    self.go_when(next, t, k, depth, strobe);
                 }
                 self.pipe = saved;
                 self.leave_to(next, k, LEFT);
@@ -1366,7 +1366,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.b.ins().store(mem(), v, self.q_ptr, 0);
     }
 
-    /// `isa::machine::linkage_inputs` for a constant linkage and direction: the bits (0 or 1)
+    /// `isa::machine::linkage_sources` for a constant linkage and direction: the bits (0 or 1)
     /// into RAM's and Q's open ends. `carry` is the status carry (0 or 1).
     fn linkage(
         &mut self,
@@ -1377,27 +1377,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
         sign: Value,
         carry: Value,
     ) -> (Value, Value) {
-        let zero = self.c32(0);
-        let one = self.c32(1);
-        let f_lsb = self.b.ins().band_imm_s(f, 1);
-        let f_msb = self.b.ins().ushr_imm_s(f, 31);
-        let q_lsb = self.b.ins().band_imm_s(q, 1);
-        let q_msb = self.b.ins().ushr_imm_s(q, 31);
-        match (linkage, down) {
-            (Linkage::ZERO, _) => (zero, zero),
-            (Linkage::ONE, _) => (one, one),
-            (Linkage::ARITH, true) => (sign, zero),
-            (Linkage::ARITH, false) => (zero, zero),
-            (Linkage::ROT, true) => (f_lsb, q_lsb),
-            (Linkage::ROT, false) => (f_msb, q_msb),
-            (Linkage::CY, _) => (carry, zero),
-            (Linkage::DZERO, true) => (zero, f_lsb),
-            (Linkage::DZERO, false) => (q_msb, zero),
-            (Linkage::DARITH, true) => (sign, f_lsb),
-            (Linkage::DARITH, false) => (q_msb, zero),
-            (Linkage::DROT, true) => (q_lsb, f_lsb),
-            (Linkage::DROT, false) => (q_msb, f_msb),
-        }
+        let (ram_in, q_in) = isa::machine::linkage_sources(linkage, down);
+        let mut level = |source: ShiftSource| match source {
+            ShiftSource::Zero => self.c32(0),
+            ShiftSource::One => self.c32(1),
+            ShiftSource::Sign => sign,
+            ShiftSource::Carry => carry,
+            ShiftSource::FLsb => self.b.ins().band_imm_s(f, 1),
+            ShiftSource::FMsb => self.b.ins().ushr_imm_s(f, 31),
+            ShiftSource::QLsb => self.b.ins().band_imm_s(q, 1),
+            ShiftSource::QMsb => self.b.ins().ushr_imm_s(q, 31),
+        };
+        (level(ram_in), level(q_in))
     }
 
     /// The table unit's edge with the single stage: a lookup enters (and the data register
@@ -1597,84 +1588,8 @@ struct AluValues {
     z: Value,
 }
 
-/// `FastAlu`'s row for a function (`isa::am2901::function_row`, copied: the masks and flags by
-/// which `evaluate_in` computes F, C and OVR).
-struct Row {
-    r_invert: u32,
-    s_invert: u32,
-    take_sum: u32,
-    take_xor: u32,
-    take_and: u32,
-    flip: u32,
-    invert_carry: bool,
-    logic: bool,
-    logic_f_full: u32,
-}
-
-fn function_row(func: Function) -> Row {
-    const ONES: u32 = u32::MAX;
-    let none = Row {
-        r_invert: 0,
-        s_invert: 0,
-        take_sum: 0,
-        take_xor: 0,
-        take_and: 0,
-        flip: 0,
-        invert_carry: false,
-        logic: false,
-        logic_f_full: 0,
-    };
-    match func {
-        Function::ADD => Row {
-            take_sum: ONES,
-            ..none
-        },
-        Function::SUBR => Row {
-            r_invert: ONES,
-            take_sum: ONES,
-            ..none
-        },
-        Function::SUBS => Row {
-            s_invert: ONES,
-            take_sum: ONES,
-            ..none
-        },
-        Function::OR => Row {
-            take_xor: ONES,
-            take_and: ONES,
-            logic: true,
-            logic_f_full: ONES,
-            ..none
-        },
-        Function::AND => Row {
-            take_and: ONES,
-            logic: true,
-            ..none
-        },
-        Function::NOTRS => Row {
-            r_invert: ONES,
-            take_and: ONES,
-            logic: true,
-            ..none
-        },
-        Function::EXOR => Row {
-            r_invert: ONES,
-            take_xor: ONES,
-            flip: ONES,
-            invert_carry: true,
-            ..none
-        },
-        Function::EXNOR => Row {
-            take_xor: ONES,
-            flip: ONES,
-            invert_carry: true,
-            ..none
-        },
-    }
-}
-
 /// A machine's JIT, or none (off, or a configuration it does not compile). A clone of a machine
-/// gets a JIT of its own, empty: compiled code is not shared.
+/// gets a JIT of its own, empty: it finds the program's shared code as any machine does.
 pub(crate) struct Slot {
     jit: Option<Box<Jit>>,
     turn: u32,

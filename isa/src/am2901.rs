@@ -1070,28 +1070,36 @@ const SOURCE_MASKS: [[u32; 5]; 8] = {
     table
 };
 
-/// How the fast path computes one function, as masks (0 or all ones) and flags.
+/// How the fast path computes one function, as masks (0 or all ones) and flags: the one
+/// description of the eight functions outside the bit-serial slice, which `FastAlu` and the
+/// emulator's block compiler (`emu`'s `jit`) both compute from.
 ///
 /// F = (sum & `take_sum`) | (((R ^ S) & `take_xor`) | (R & S & `take_and`)) ^ `flip`: the sum,
 /// R | S (xor and and), R & S, or not(R ^ S) (xor, flipped).
-#[derive(Clone, Copy)]
-struct FunctionRow {
-    /// XORed into R and S before anything else: the complement the function implies.
-    r_invert: u32,
-    s_invert: u32,
-    take_sum: u32,
-    take_xor: u32,
-    take_and: u32,
-    flip: u32,
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FunctionRow {
+    /// XORed into R before anything else: the complement the function implies.
+    pub r_invert: u32,
+    /// XORed into S before anything else.
+    pub s_invert: u32,
+    /// Selects the adder's sum into F.
+    pub take_sum: u32,
+    /// Selects R ^ S into F's logic part.
+    pub take_xor: u32,
+    /// Selects R & S into F's logic part.
+    pub take_and: u32,
+    /// XORed into the logic part.
+    pub flip: u32,
     /// EXOR, EXNOR: the carry in and out of the adder are inverted (see `FastAlu::evaluate`).
-    invert_carry: bool,
+    pub invert_carry: bool,
     /// OR, AND, NOTRS: C = V = (F differs from `logic_f_full`) or Cn.
-    logic: bool,
+    pub logic: bool,
     /// For the logic rule, F is compared to all ones (OR) or to zero (AND, NOTRS).
-    logic_f_full: u32,
+    pub logic_f_full: u32,
 }
 
-const fn function_row(func: Function) -> FunctionRow {
+/// The [`FunctionRow`] of a function (of a 32-bit word; narrower words mask the result).
+pub const fn function_row(func: Function) -> FunctionRow {
     const ONES: u32 = u32::MAX;
     let none = FunctionRow {
         r_invert: 0,

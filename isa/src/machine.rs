@@ -92,12 +92,55 @@ impl StatusRegister {
     }
 }
 
-/// The level fed into the open ends of a shift: `(ram_in, q_in)`.
+/// Where the level fed into an open end of a shift comes from ([`linkage_sources`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShiftSource {
+    /// Low.
+    Zero,
+    /// High.
+    One,
+    /// The true sign of the result (F msb xor OVR).
+    Sign,
+    /// The status register's carry.
+    Carry,
+    /// The ALU output's least significant bit (what RAM0 drives).
+    FLsb,
+    /// The ALU output's most significant bit (what RAM(msb) drives).
+    FMsb,
+    /// Q's least significant bit.
+    QLsb,
+    /// Q's most significant bit.
+    QMsb,
+}
+
+/// The board's shift linkage: where the levels fed into the open ends of a shift come from,
+/// `(ram_in, q_in)`. For a down shift (RAMD, RAMQD) these are RAM(msb) and Q(msb); for an up
+/// shift (RAMU, RAMQU), RAM0 and Q0. The one description of the linkage: [`linkage_inputs`]
+/// and the emulator's block compiler both read it.
+pub const fn linkage_sources(linkage: Linkage, down: bool) -> (ShiftSource, ShiftSource) {
+    use ShiftSource::{Carry, FLsb, FMsb, One, QLsb, QMsb, Sign, Zero};
+    match (linkage, down) {
+        (Linkage::ZERO, _) => (Zero, Zero),
+        (Linkage::ONE, _) => (One, One),
+        (Linkage::ARITH, true) => (Sign, Zero),
+        (Linkage::ARITH, false) => (Zero, Zero),
+        (Linkage::ROT, true) => (FLsb, QLsb),
+        (Linkage::ROT, false) => (FMsb, QMsb),
+        (Linkage::CY, _) => (Carry, Zero),
+        (Linkage::DZERO, true) => (Zero, FLsb),
+        (Linkage::DZERO, false) => (QMsb, Zero),
+        (Linkage::DARITH, true) => (Sign, FLsb),
+        (Linkage::DARITH, false) => (QMsb, Zero),
+        (Linkage::DROT, true) => (QLsb, FLsb),
+        (Linkage::DROT, false) => (QMsb, FMsb),
+    }
+}
+
+/// The levels fed into the open ends of a shift, `(ram_in, q_in)`, from [`linkage_sources`].
 ///
-/// For a down shift (RAMD, RAMQD) these are RAM(msb) and Q(msb); for an up shift (RAMU, RAMQU),
-/// RAM0 and Q0. `f_lsb`/`f_msb` are the ALU output's end bits (what RAM0/RAM(msb) drive),
-/// `q_lsb`/`q_msb` the Q register's, `sign` the true sign of the result (F msb xor OVR), `carry`
-/// the status register's carry.
+/// `f_lsb`/`f_msb` are the ALU output's end bits (what RAM0/RAM(msb) drive), `q_lsb`/`q_msb`
+/// the Q register's, `sign` the true sign of the result (F msb xor OVR), `carry` the status
+/// register's carry.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn linkage_inputs(
@@ -110,21 +153,18 @@ pub fn linkage_inputs(
     sign: bool,
     carry: bool,
 ) -> (bool, bool) {
-    match (linkage, down) {
-        (Linkage::ZERO, _) => (false, false),
-        (Linkage::ONE, _) => (true, true),
-        (Linkage::ARITH, true) => (sign, false),
-        (Linkage::ARITH, false) => (false, false),
-        (Linkage::ROT, true) => (f_lsb, q_lsb),
-        (Linkage::ROT, false) => (f_msb, q_msb),
-        (Linkage::CY, _) => (carry, false),
-        (Linkage::DZERO, true) => (false, f_lsb),
-        (Linkage::DZERO, false) => (q_msb, false),
-        (Linkage::DARITH, true) => (sign, f_lsb),
-        (Linkage::DARITH, false) => (q_msb, false),
-        (Linkage::DROT, true) => (q_lsb, f_lsb),
-        (Linkage::DROT, false) => (q_msb, f_msb),
-    }
+    let level = |source: ShiftSource| match source {
+        ShiftSource::Zero => false,
+        ShiftSource::One => true,
+        ShiftSource::Sign => sign,
+        ShiftSource::Carry => carry,
+        ShiftSource::FLsb => f_lsb,
+        ShiftSource::FMsb => f_msb,
+        ShiftSource::QLsb => q_lsb,
+        ShiftSource::QMsb => q_msb,
+    };
+    let (ram, q) = linkage_sources(linkage, down);
+    (level(ram), level(q))
 }
 
 /// The live (not latched) condition inputs.
