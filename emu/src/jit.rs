@@ -37,6 +37,7 @@ use crate::block::{Exit, FOLLOW, extra};
 use crate::exec::{
     COND_ALWAYS, COND_STATUS, Op, ST_CLEAR, ST_POP, ST_PUSH, STEP_KEEP, Y_D, Y_F, Y_PC, Y_R, touch,
 };
+use crate::pipe::Stage;
 use cranelift_codegen::ir::condcodes::IntCC;
 use cranelift_codegen::ir::{
     AbiParam, BlockArg, InstBuilder, MemFlagsData, UserFuncName, Value, types,
@@ -1410,11 +1411,17 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let word = self.b.ins().load(types::I32, fixed(), at, 0);
             // `Stage::read(tab, index, word)`.
             let word64 = self.b.ins().uextend(types::I64, word);
-            let word64 = self.b.ins().ishl_imm_s(word64, 32);
-            let address = self.b.ins().band_imm_s(index, 0x000F_FFFF);
+            let word64 = self
+                .b
+                .ins()
+                .ishl_imm_s(word64, i64::from(Stage::WORD_SHIFT));
+            let address = self.b.ins().band_imm_s(index, i64::from(Stage::INDEX_MASK));
             let address = self.b.ins().uextend(types::I64, address);
             let stage = self.b.ins().bor(word64, address);
-            let stage = self.b.ins().bor_imm_s(stage, i64::from(op.tab & 15) << 24);
+            let stage = self
+                .b
+                .ins()
+                .bor_imm_s(stage, i64::from(op.tab & 15) << Stage::TAB_SHIFT);
             self.b.def_var(self.sole, stage);
             let busy = self.c32(1);
             self.b.def_var(self.busy, busy);
@@ -1436,11 +1443,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     let busy = self.b.use_var(self.busy);
                     let is_busy = self.b.ins().icmp_imm_s(IntCC::NotEqual, busy, 0);
                     let sole = self.b.use_var(self.sole);
-                    let tab = self.b.ins().ushr_imm_s(sole, 24);
+                    let tab = self.b.ins().ushr_imm_s(sole, i64::from(Stage::TAB_SHIFT));
                     let tab = self.b.ins().band_imm_s(tab, 15);
                     let has = self.b.ins().icmp_imm_s(IntCC::NotEqual, tab, 0);
                     let load = self.b.ins().band(is_busy, has);
-                    let word = self.b.ins().ushr_imm_s(sole, 32);
+                    let word = self.b.ins().ushr_imm_s(sole, i64::from(Stage::WORD_SHIFT));
                     let word = self.b.ins().ireduce(types::I32, word);
                     let data = self.b.use_var(self.data);
                     let data = self.b.ins().select(load, word, data);
@@ -1457,12 +1464,12 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// unconditionally when the stage is known to hold a lookup, else when it does.
     fn load_data(&mut self, known_lookup: bool) {
         let sole = self.b.use_var(self.sole);
-        let word = self.b.ins().ushr_imm_s(sole, 32);
+        let word = self.b.ins().ushr_imm_s(sole, i64::from(Stage::WORD_SHIFT));
         let word = self.b.ins().ireduce(types::I32, word);
         if known_lookup {
             self.b.def_var(self.data, word);
         } else {
-            let tab = self.b.ins().ushr_imm_s(sole, 24);
+            let tab = self.b.ins().ushr_imm_s(sole, i64::from(Stage::TAB_SHIFT));
             let tab = self.b.ins().band_imm_s(tab, 15);
             let data = self.b.use_var(self.data);
             let data = self.b.ins().select(tab, word, data);

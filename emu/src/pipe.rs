@@ -18,20 +18,34 @@ const RING: usize = 64;
 pub(crate) struct Stage(u64);
 
 impl Stage {
+    /// The index's bits.
+    pub const INDEX_MASK: u32 = 0x000F_FFFF;
+    /// Where the table number starts (four bits).
+    pub const TAB_SHIFT: u32 = 24;
+    /// The fault bit.
+    pub const BAD: u64 = 1 << 28;
+    /// Where the PROM word starts.
+    pub const WORD_SHIFT: u32 = 32;
+
     /// A lookup of `tab` (1..=15) at `index` in `tables`.
     #[inline]
     pub fn lookup(tables: &[Vec<i32>], tab: u8, index: u32) -> Stage {
-        let address = u64::from(index & 0x000F_FFFF) | u64::from(tab & 15) << 24;
+        let address =
+            u64::from(index & Stage::INDEX_MASK) | u64::from(tab & 15) << Stage::TAB_SHIFT;
         match read(tables, tab, index) {
             Ok(value) => Stage::read(tab, index, value),
-            Err(_) => Stage(address | 1 << 28),
+            Err(_) => Stage(address | Stage::BAD),
         }
     }
 
     /// A lookup of `tab` (1..=15) at `index` whose read gave `word`.
     #[inline]
     pub fn read(tab: u8, index: u32, word: u32) -> Stage {
-        Stage(u64::from(index & 0x000F_FFFF) | u64::from(tab & 15) << 24 | u64::from(word) << 32)
+        Stage(
+            u64::from(index & Stage::INDEX_MASK)
+                | u64::from(tab & 15) << Stage::TAB_SHIFT
+                | u64::from(word) << Stage::WORD_SHIFT,
+        )
     }
 
     /// The packed word (for the compiled blocks, `jit`, which keep a stage in a register).
@@ -49,25 +63,25 @@ impl Stage {
     /// The table (0: no lookup).
     #[inline]
     pub fn tab(self) -> u8 {
-        (self.0 >> 24) as u8 & 15
+        (self.0 >> Stage::TAB_SHIFT) as u8 & 15
     }
 
     /// The index.
     #[inline]
     pub fn index(self) -> u32 {
-        self.0 as u32 & 0x000F_FFFF
+        self.0 as u32 & Stage::INDEX_MASK
     }
 
     /// Whether the read faults.
     #[inline]
     pub fn bad(self) -> bool {
-        self.0 & 1 << 28 != 0
+        self.0 & Stage::BAD != 0
     }
 
     /// The PROM word.
     #[inline]
     pub fn value(self) -> u32 {
-        (self.0 >> 32) as u32
+        (self.0 >> Stage::WORD_SHIFT) as u32
     }
 
     /// The data register's load from this stage as the oldest at an edge: its word, nothing
