@@ -1152,10 +1152,13 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let d = self.d_bus(op);
         let alu = self.am2901(op, d, sr);
         if op.touches & touch::STATUS != 0 {
-            let v = self.b.ins().ishl_imm_s(alu.v, 1);
-            let n = self.b.ins().ishl_imm_s(alu.n, 2);
-            let z = self.b.ins().ishl_imm_s(alu.z, 3);
-            let cv = self.b.ins().bor(alu.c, v);
+            // `exec::pack_status`: each flag (0 or 1) at its bit.
+            let at = |bit: u8| i64::from(bit.trailing_zeros());
+            let c = self.b.ins().ishl_imm_s(alu.c, at(crate::exec::SR_C));
+            let v = self.b.ins().ishl_imm_s(alu.v, at(crate::exec::SR_V));
+            let n = self.b.ins().ishl_imm_s(alu.n, at(crate::exec::SR_N));
+            let z = self.b.ins().ishl_imm_s(alu.z, at(crate::exec::SR_Z));
+            let cv = self.b.ins().bor(c, v);
             let nz = self.b.ins().bor(n, z);
             let packed = self.b.ins().bor(cv, nz);
             self.b.def_var(self.sr, packed);
