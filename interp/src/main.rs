@@ -68,6 +68,9 @@ enum Command {
         /// Write each run's path error along the path as SVG into DIR.
         #[arg(long, value_name = "DIR")]
         svg: Option<String>,
+        /// Interpret every word (the emulator's block compiler off; the same cycles, slower).
+        #[arg(long)]
+        no_jit: bool,
     },
     /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
     /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
@@ -269,7 +272,12 @@ fn main() -> ExitCode {
             jobs: files,
             csv,
             svg,
+            no_jit,
         } => {
+            let options = emu::Options {
+                jit: !no_jit,
+                ..emu::Options::strict()
+            };
             let mut jobs = Vec::new();
             for file in &files {
                 let text = match std::fs::read_to_string(file) {
@@ -308,7 +316,7 @@ fn main() -> ExitCode {
                         return ExitCode::FAILURE;
                     }
                 };
-                match interp::suite::run_suite(Path::new(&root), &model, &jobs) {
+                match interp::suite::run_suite(Path::new(&root), &model, &jobs, options) {
                     Ok(report) => {
                         for r in &report.jobs {
                             println!("{}", interp::suite::row(r));

@@ -1,7 +1,7 @@
 //! The main job: every job of a suite on the emulated machine, per profile, against the model.
 
 use crate::harness::{
-    HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words,
+    HarnessError, IterationMeter, Microprogram, Mismatch, compare, job_words, run_words_with,
     static_arc_iteration_bound, static_iteration_bound, static_line_iteration_bound,
     static_settle_bound, static_setup_bound,
 };
@@ -50,17 +50,21 @@ pub struct JobResult {
     pub cycles: u64,
     /// Emulated cycles per second of host time.
     pub emulated_hz: f64,
+    /// Of `cycles`, those the emulator ran as native code (its block compiler).
+    pub native_cycles: u64,
     /// The machine stopped by a halt with the done code (not a fault or a limit).
     pub completed: bool,
     /// The fault register at the end.
     pub fault: u32,
 }
 
-/// Runs one job on the machine and the model.
+/// Runs one job on the machine (with these emulator options; the main job's are
+/// `emu::Options::strict()`) and the model.
 pub fn run_one(
     program: &Microprogram,
     model: &Interpolator,
     job: &Job,
+    options: emu::Options,
 ) -> Result<JobResult, HarnessError> {
     let words = job_words(job, model, program)?;
     let run = model.run(job, Form::Fixed)?;
@@ -68,7 +72,7 @@ pub fn run_one(
     let period = model.profile.cycles_per_iteration();
     // An iteration that overruns its period still runs (the tick waits): allow 4 periods each.
     let max_cycles = (run.records.len() as u64 + 100) * 4 * u64::from(period) + 100_000;
-    let machine = run_words(program, model, words, max_cycles, &mut meter)?;
+    let machine = run_words_with(program, model, words, max_cycles, &mut meter, options)?;
     let mismatch = compare(&run, &machine).map(|m: Mismatch| {
         format!(
             "iteration {}: model {:?}, machine {:?}",
@@ -102,6 +106,7 @@ pub fn run_one(
         mismatch,
         cycles: machine.cycles,
         emulated_hz: machine.cycles as f64 / machine.wall_seconds.max(1e-9),
+        native_cycles: machine.jit.cycles,
         completed: machine.stop == emu::StopReason::Halted && machine.fault == 0,
         fault: machine.fault,
     })
@@ -134,11 +139,12 @@ pub struct ProfileReport {
     pub jobs: Vec<JobResult>,
 }
 
-/// Runs the jobs for one profile.
+/// Runs the jobs for one profile, on machines with these emulator options.
 pub fn run_suite(
     root: &Path,
     model: &Interpolator,
     jobs: &[Job],
+    options: emu::Options,
 ) -> Result<ProfileReport, HarnessError> {
     let program = Microprogram::assemble(root, &model.profile.name)?;
     let bound = |r: Result<bound::Bound, String>| {
@@ -150,7 +156,7 @@ pub fn run_suite(
     let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
-    let results = run_jobs(&program, model, jobs)?;
+    let results = run_jobs(&program, model, jobs, options)?;
     let p = &model.profile;
     let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
         .round()
@@ -176,6 +182,7 @@ pub fn run_jobs(
     program: &Microprogram,
     model: &Interpolator,
     jobs: &[Job],
+    options: emu::Options,
 ) -> Result<Vec<JobResult>, HarnessError> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -190,7 +197,7 @@ pub fn run_jobs(
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { break };
-                    let result = run_one(program, model, job);
+                    let result = run_one(program, model, job, options);
                     done.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(result);
                 }
             });
@@ -222,12 +229,14 @@ pub fn summary(r: &ProfileReport) -> String {
         .count();
     let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
     let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
+    let native: u64 = r.jobs.iter().map(|j| j.native_cycles).sum();
     format!(
         "profile {}: iteration {} cycles measured, {} static bound (lines {}, arcs {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
          segment changes (a period of their own, at rest) {} cycles measured over {} changes, {} static; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
-         emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine)",
+         emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine, \
+         {:.0}% of the cycles as native code)",
         r.profile,
         worst,
         r.static_iteration_cycles,
@@ -247,6 +256,7 @@ pub fn summary(r: &ProfileReport) -> String {
         r.jobs.len(),
         cycles as f64 / secs.max(1e-9) / 1e6,
         cycles as f64 / secs.max(1e-9) / 5e6,
+        native as f64 * 100.0 / cycles.max(1) as f64,
     )
 }
 

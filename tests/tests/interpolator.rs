@@ -379,7 +379,8 @@ fn lost_tracking_raises_the_fault_within_a_bounded_number_of_iterations() {
         "fault at {fault_at}, tracking lost at {}",
         lost.iteration
     );
-    let result = interp::suite::run_one(&program, &m, &j).expect("suite run");
+    let result =
+        interp::suite::run_one(&program, &m, &j, emu::Options::strict()).expect("suite run");
     assert_eq!(result.fault, 0x102);
     assert!(!result.completed);
 }
