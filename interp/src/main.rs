@@ -71,6 +71,9 @@ enum Command {
         /// Interpret every word (the emulator's block compiler off; the same cycles, slower).
         #[arg(long)]
         no_jit: bool,
+        /// Whole entries of a block before the emulator compiles it to native code.
+        #[arg(long, value_name = "N", default_value_t = emu::DEFAULT_JIT_THRESHOLD)]
+        jit_threshold: u32,
     },
     /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
     /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
@@ -273,9 +276,11 @@ fn main() -> ExitCode {
             csv,
             svg,
             no_jit,
+            jit_threshold,
         } => {
             let options = emu::Options {
                 jit: !no_jit,
+                jit_threshold,
                 ..emu::Options::strict()
             };
             let mut jobs = Vec::new();

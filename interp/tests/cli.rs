@@ -71,3 +71,47 @@ fn a_bad_job_file_is_reported_with_its_place_and_nothing_is_written() {
     assert!(!dir.join("csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn no_jit_interprets_every_word_with_the_same_result() {
+    // With the block compiler compiling every block at its first entry, most of the run is
+    // native code; with --no-jit none is; the machine matches the model both ways.
+    let run = |extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_interp"))
+            .current_dir(root())
+            .args([
+                "suite",
+                "--profile",
+                "precision",
+                "--only",
+                "edge-x-100",
+                "--random",
+                "0",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains("1/1 jobs match"), "{stdout}");
+        stdout
+    };
+    let native = |stdout: &str| -> u32 {
+        let before = stdout
+            .split("% of the cycles as native code")
+            .next()
+            .unwrap();
+        before
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap_or_else(|_| panic!("no native share in {stdout}"))
+    };
+    assert_eq!(native(&run(&["--no-jit"])), 0);
+    assert!(native(&run(&["--jit-threshold", "1"])) > 50);
+}
