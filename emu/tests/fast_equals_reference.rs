@@ -682,26 +682,48 @@ impl emu::Host for PausingHost {
     }
 }
 
-/// Runs `case` with [`iteration_word`]s untraced (the fast loop runs the acknowledges, the
-/// strobes and the ticks) and traced (every cycle through the full step) against the reference,
-/// with hosts that pause at every `every`-th strobe: the same stops (a pause right after the
-/// strobe's edge), states, outputs and strobes with their cycle stamps.
-fn check_iterations(case: &Case, every: u64) -> Result<(), TestCaseError> {
+/// The sockets an iteration case loads, numbered 1..: tables 1 and 3, table 2 an empty socket.
+fn loaded_tables(case: &Case) -> impl Iterator<Item = (usize, &Vec<i32>)> {
+    case.tables
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| *s != 1)
+        .map(|(s, t)| (s + 1, t))
+}
+
+/// Two machines of `case` with [`iteration_word`]s and its tables (one to run untraced, one
+/// through the full step), with the config and image they were built from.
+fn iteration_machines(case: &Case) -> (Machine, Machine, MachineConfig, RomImage) {
     let len = case.words.len() as u16;
     let mut image = RomImage::new();
     for (a, r) in case.words.iter().enumerate() {
         image.set(a, iteration_word(r, a as u16, len).encode());
     }
     let (config, _) = build(case);
-    let options = options(case);
-    let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
-    let (mut fast, mut full) = (new(), new());
-    let mut r = Reference::new(config.clone(), image.clone(), options).unwrap();
-    // Tables 1 and 3 loaded, table 2 an empty socket.
-    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
-        fast.set_table(slot + 1, t.clone()).unwrap();
-        full.set_table(slot + 1, t.clone()).unwrap();
-        r.set_table(slot + 1, t.clone()).unwrap();
+    let new = || {
+        let mut m = Machine::new(
+            config.clone(),
+            Program::new(image.clone(), None),
+            options(case),
+        )
+        .unwrap();
+        for (slot, t) in loaded_tables(case) {
+            m.set_table(slot, t.clone()).unwrap();
+        }
+        m
+    };
+    (new(), new(), config, image)
+}
+
+/// Runs `case` with [`iteration_word`]s untraced (the fast loop runs the acknowledges, the
+/// strobes and the ticks) and traced (every cycle through the full step) against the reference,
+/// with hosts that pause at every `every`-th strobe: the same stops (a pause right after the
+/// strobe's edge), states, outputs and strobes with their cycle stamps.
+fn check_iterations(case: &Case, every: u64) -> Result<(), TestCaseError> {
+    let (mut fast, mut full, config, image) = iteration_machines(case);
+    let mut r = Reference::new(config, image, options(case)).unwrap();
+    for (slot, t) in loaded_tables(case) {
+        r.set_table(slot, t.clone()).unwrap();
     }
     let host = || PausingHost {
         recorder: Recorder::new(),
@@ -846,18 +868,7 @@ impl emu::Observer for LoggingObserver {
 /// the host and the observer in the same order with the same cycle stamps.
 fn check_callback_order(case: &Case, marks: &[u16], every: u64) -> Result<(), TestCaseError> {
     let len = case.words.len() as u16;
-    let mut image = RomImage::new();
-    for (a, r) in case.words.iter().enumerate() {
-        image.set(a, iteration_word(r, a as u16, len).encode());
-    }
-    let (config, _) = build(case);
-    let options = options(case);
-    let new = || Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
-    let (mut fast, mut full) = (new(), new());
-    for (slot, t) in case.tables.iter().enumerate().filter(|(s, _)| *s != 1) {
-        fast.set_table(slot + 1, t.clone()).unwrap();
-        full.set_table(slot + 1, t.clone()).unwrap();
-    }
+    let (mut fast, mut full, _, _) = iteration_machines(case);
     let marks: Vec<u16> = marks.iter().map(|m| m % len).collect();
     let (log_fast, log_full) = (Log::default(), Log::default());
     let host = |log: &Log| LoggingHost {
