@@ -2,16 +2,14 @@
 //! filling a [`CycleInfo`] for observers. The fast loop (`fast`) must agree with it exactly; it
 //! runs every word the fast loop leaves alone and every traced cycle.
 
-use crate::exec::{pack_status, touch, unpack_status};
+use crate::exec::{COND_ALWAYS, COND_STATUS, pack_status, touch, unpack_status};
 use crate::host::StepEvent;
 use crate::machine::{Fault, Machine};
 use crate::observe::CycleInfo;
 use crate::pipe::Stage;
 use isa::am2901::{AluFlags, Destination, ShiftInputs};
 use isa::am2910::{Enable, Inputs};
-use isa::machine::{
-    AngleUnit, LiveConditions, StatusRegister, condition, joint_index, linkage_inputs,
-};
+use isa::machine::{AngleUnit, StatusRegister, condition, joint_index, linkage_inputs};
 use isa::microword::{DSource, Strobe, YDest};
 
 /// The Am2910 inputs for a word: /CCEN and CC from the condition (`None` = ALWAYS), D from the
@@ -70,10 +68,38 @@ pub(crate) fn shift_inputs(
     }
 }
 
+/// Words whose cycle is more than the Am2901, the status register, the Am2910, the table unit
+/// and the timer's count: everything else the full step does (mailbox, Y-bus destinations, the
+/// step former, the strobe, the tick's acknowledge, D from a block other than the table).
+const NOT_PLAIN: u16 =
+    touch::SLOW | touch::BOARD | touch::STEP_FORMER | touch::SCRATCH_WRITE | touch::D_BLOCK;
+
+/// What [`Machine::rare_blocks`] returns: popped, output, halted, scratch, strobe.
+type RareBlocks = (
+    Option<u32>,
+    Option<u32>,
+    bool,
+    Option<(u8, u32, u32)>,
+    Option<StepEvent>,
+);
+
 impl Machine {
     /// One cycle through the full model. Returns a machine fault raised at this edge (the edge
     /// has been applied in full either way). The caller checks the fetch of the next word.
+    #[inline]
     pub(crate) fn step_full(&mut self, info: &mut CycleInfo) -> Option<Fault> {
+        let op = &self.ops[usize::from(self.pc)];
+        if op.touches & NOT_PLAIN == 0 && op.dsrc != DSource::TAB {
+            self.step_word::<true>(info)
+        } else {
+            self.step_word::<false>(info)
+        }
+    }
+
+    /// [`Machine::step_full`] for one kind of word: with `PLAIN`, a word that touches none of
+    /// [`NOT_PLAIN`] and takes D from itself, whose cycle leaves the blocks of steps 10 to 12
+    /// alone (one source, two instances: the common word's leaves the rare blocks out).
+    fn step_word<const PLAIN: bool>(&mut self, info: &mut CycleInfo) -> Option<Fault> {
         let address = self.pc;
         // Read in place (a copy of the whole `Op` costs more than the loads of the fields used).
         let op = &self.ops[usize::from(address)];
@@ -81,29 +107,33 @@ impl Machine {
         let mut fault = None;
         let mut mailbox_empty_read = false;
 
-        // 1. The D bus.
-        let d = match op.dsrc {
-            DSource::IMM | DSource::IMMH | DSource::ZERO => op.d_const,
-            DSource::TAB => self.table.data & mask,
-            DSource::MBOX => match self.mailbox.head() {
-                Some(w) => w & mask,
-                None => {
-                    mailbox_empty_read = true;
-                    0
-                }
-            },
-            DSource::ANG => joint_index(op.stj).map_or(0, |j| self.angles.counters[j]) & mask,
-            DSource::STEPS => self.steps.latch_word() & mask,
-            DSource::SCR => self.scratch.read(op.imm) & mask,
+        // 1. The D bus: the word's constant unless a block drives it (MBOX words are SLOW).
+        let d = if PLAIN || op.touches & (touch::D_BLOCK | touch::SLOW) == 0 {
+            op.d_const
+        } else {
+            match op.dsrc {
+                DSource::IMM | DSource::IMMH | DSource::ZERO => op.d_const,
+                DSource::TAB => self.table.data & mask,
+                DSource::MBOX => match self.mailbox.head() {
+                    Some(w) => w & mask,
+                    None => {
+                        mailbox_empty_read = true;
+                        0
+                    }
+                },
+                DSource::ANG => joint_index(op.stj).map_or(0, |j| self.angles.counters[j]) & mask,
+                DSource::STEPS => self.steps.latch_word() & mask,
+                DSource::SCR => self.scratch.read(op.imm) & mask,
+            }
         };
 
-        // 3. The condition, from the status register and the live inputs before the edge.
-        let live = if op.touches & touch::LIVE_CONDITION != 0 {
-            self.live_conditions()
-        } else {
-            LiveConditions::default()
+        // 3. The condition, from the status register and the live inputs before the edge (a
+        // status test from the word's truth table of `condition`).
+        let cond = match op.cond_mode {
+            COND_ALWAYS => None,
+            COND_STATUS => Some((op.cond_table >> pack_status(&self.status)) & 1 != 0),
+            _ => condition(op.cc, op.pol, &self.status, &self.live_conditions()),
         };
-        let cond = condition(op.cc, op.pol, &self.status, &live);
 
         // 4. The Am2910's D and its inputs.
         let seq_d = match op.seq.enable() {
@@ -118,7 +148,6 @@ impl Machine {
             Enable::VECT => self.config.vector,
         };
         let inputs = sequencer_inputs(op.seq, cond, op.rld_n, seq_d);
-        let action = self.seq.action(&inputs);
 
         // 2 and 5. The Am2901 word (Cn = `StatusRegister::carry_in(cin)`), the shift linkage and
         // the edge of RAM[B] and Q: `FastAlu` with this word's control (see `kernel`).
@@ -143,7 +172,7 @@ impl Machine {
         }
 
         // 7. The Am2910 and the pipeline register.
-        let (seq_out, events) = self.seq.step(&inputs);
+        let (action, seq_out, events) = self.seq.step_action(&inputs);
         self.pc = seq_out.y;
 
         // 8. The table unit, indexed by the counters before the edge.
@@ -168,9 +197,71 @@ impl Machine {
 
         // 9. The timer.
         let tick_before = self.timer.tick;
-        let load = (op.ydst == YDest::TIMER).then_some(y);
-        self.timer.clock(load, op.ydst == YDest::TACK);
+        if PLAIN {
+            self.timer.clock(None, false);
+        } else {
+            let load = (op.ydst == YDest::TIMER).then_some(y);
+            self.timer.clock(load, op.ydst == YDest::TACK);
+        }
+        // 10 to 12 (the rare blocks).
+        let (popped, output, halted, scratch, strobe) = if PLAIN {
+            (None, None, false, None, None)
+        } else {
+            self.rare_blocks(y, flags, cond, address, mailbox_empty_read, &mut fault)
+        };
 
+        let op = &self.ops[usize::from(address)];
+        let peripheral =
+            !PLAIN && op.touches & (touch::SLOW | touch::STEP_FORMER | touch::BOARD) != 0;
+        let slow = !PLAIN && op.touches & touch::SLOW != 0;
+        // The sequencer's fault comes first (counted after the word's last use of `op`).
+        if events.any() {
+            fault = self.sequencer_events(events, address).or(fault);
+        }
+        *info = CycleInfo {
+            cycle: self.cycle,
+            address,
+            d,
+            y,
+            flags,
+            condition: cond,
+            next: seq_out.y,
+            next_source: Some(action.y),
+            stack: Some(action.stack),
+            sequencer_events: events,
+            lookup,
+            popped,
+            mailbox_empty_read,
+            output,
+            strobe,
+            halted,
+            scratch,
+            peripheral,
+        };
+        self.cycle += 1;
+        // The live inputs change only through slow words (mailbox, angles, limits, timer) and
+        // the timer's own tick.
+        if slow || self.timer.tick != tick_before || (!PLAIN && strobe.is_some()) {
+            self.live_dirty = true;
+        }
+        fault
+    }
+
+    /// Steps 10 to 12 of the full step: the mailbox, the Y-bus destinations, the step former
+    /// and the strobe. Returns the word popped, the output port write, whether it halted, the
+    /// scratchpad write and the strobe; a fault of the mailbox goes into `fault`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn rare_blocks(
+        &mut self,
+        y: u32,
+        flags: AluFlags,
+        cond: Option<bool>,
+        address: u16,
+        mailbox_empty_read: bool,
+        fault: &mut Option<Fault>,
+    ) -> RareBlocks {
+        let op = &self.ops[usize::from(address)];
         // 10. The mailbox.
         let popped = if op.dsrc == DSource::MBOX {
             self.mailbox.pop()
@@ -180,7 +271,7 @@ impl Machine {
         if mailbox_empty_read {
             self.events.mailbox_empty_read += 1;
             if self.options.strict {
-                fault = fault.or(Some(Fault::MailboxEmpty { address }));
+                *fault = fault.or(Some(Fault::MailboxEmpty { address }));
             }
         }
 
@@ -236,39 +327,7 @@ impl Machine {
             }
         });
 
-        let peripheral = op.touches & (touch::SLOW | touch::STEP_FORMER | touch::BOARD) != 0;
-        let slow = op.touches & touch::SLOW != 0;
-        // The sequencer's fault comes first (counted after the word's last use of `op`).
-        if events.any() {
-            fault = self.sequencer_events(events, address).or(fault);
-        }
-        *info = CycleInfo {
-            cycle: self.cycle,
-            address,
-            d,
-            y,
-            flags,
-            condition: cond,
-            next: seq_out.y,
-            next_source: Some(action.y),
-            stack: Some(action.stack),
-            sequencer_events: events,
-            lookup,
-            popped,
-            mailbox_empty_read,
-            output,
-            strobe,
-            halted,
-            scratch,
-            peripheral,
-        };
-        self.cycle += 1;
-        // The live inputs change only through slow words (mailbox, angles, limits, timer) and
-        // the timer's own tick.
-        if slow || self.timer.tick != tick_before || strobe.is_some() {
-            self.live_dirty = true;
-        }
-        fault
+        (popped, output, halted, scratch, strobe)
     }
 
     /// Counts the Am2910's events; in strict mode the first is a fault.

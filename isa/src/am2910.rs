@@ -663,6 +663,14 @@ impl Sequencer {
     /// before the edge and the events at it.
     #[inline]
     pub fn step(&mut self, inputs: &Inputs) -> (Outputs, Events) {
+        let (_, outputs, events) = self.step_action(inputs);
+        (outputs, events)
+    }
+
+    /// [`step`](Self::step), also returning the Table I line it applied ([`action`](Self::action)
+    /// before the edge), for a caller that reports it.
+    #[inline(always)]
+    pub fn step_action(&mut self, inputs: &Inputs) -> (Action, Outputs, Events) {
         let action = self.action(inputs);
         let y = self.select_y(action.y, inputs.d);
         let outputs = self.outputs(inputs.instruction, y);
@@ -683,7 +691,7 @@ impl Sequencer {
             RegisterOp::Decrement => self.register.wrapping_sub(1) & ADDRESS_MASK,
         };
         self.upc = y.wrapping_add(u16::from(inputs.ci)) & ADDRESS_MASK;
-        (outputs, events)
+        (action, outputs, events)
     }
 
     /// Pushes `word`; returns whether the stack was full (TOS overwritten, SP unchanged).

@@ -49,7 +49,7 @@ pub struct TextTrace<W: Write> {
     sink: Sink<W>,
     filter: TraceFilter,
     watched: Watched,
-    /// The line buffer: `FLUSH_AT + room` bytes, filled up to `pos`.
+    /// The line buffer: `FLUSH_AT + LINE_WINDOW` bytes, filled up to `pos`.
     buf: Vec<u8>,
     pos: usize,
     /// The most one line can take, rendered text and changes together.
@@ -155,7 +155,7 @@ impl<W: Write> TextTrace<W> {
                 let mut p = Vec::with_capacity(32);
                 p.extend_from_slice(&hex8(u32::from(a) << 20)[..3]);
                 p.push(b' ');
-                p.extend_from_slice(program.place(a).as_bytes());
+                p.extend_from_slice(cut(program.place(a)).as_bytes());
                 p.extend_from_slice(b" y=");
                 Rendered::new(&p)
             })
@@ -163,14 +163,29 @@ impl<W: Write> TextTrace<W> {
         self.word = (0..MICROSTORE_WORDS as u16)
             .map(|a| {
                 let mut w = b" | ".to_vec();
-                w.extend_from_slice(compact_word(program.text(a)).as_bytes());
+                w.extend_from_slice(cut(&compact_word(program.text(a))).as_bytes());
                 Rendered::new(&w)
             })
             .collect();
         let widest = |r: &[Rendered]| r.iter().map(Rendered::padded).max().unwrap_or(0);
         self.room = 64 + widest(&self.prefix) + widest(&self.word) + CHANGES_ROOM;
-        self.buf.resize(FLUSH_AT + self.room, 0);
+        debug_assert!(self.room <= LINE_MAX, "a line fits its window");
+        self.buf.resize(FLUSH_AT + LINE_WINDOW, 0);
     }
+}
+
+/// `text`, cut to the last character boundary within [`RENDERED_MAX`] less the rendered
+/// text's own few bytes (only a label of about a thousand characters is).
+fn cut(text: &str) -> &str {
+    let max = RENDERED_MAX - 16;
+    if text.len() <= max {
+        return text;
+    }
+    let mut end = max;
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    &text[..end]
 }
 
 impl<W: Write + Send + 'static> TextTrace<W> {
@@ -223,18 +238,22 @@ pub(crate) fn hex8(v: u32) -> [u8; 8] {
     (pair(24) | pair(16) << 16 | pair(8) << 32 | pair(0) << 48).to_le_bytes()
 }
 
-/// Text rendered once and appended in fixed pieces of 32 bytes (constant-size copies, not a
-/// call to `memcpy` for every short string): the bytes padded to a multiple of 32, and the
-/// real length.
-#[derive(Clone, Debug, Default)]
+/// Text rendered once and appended in fixed-size copies (not a call to `memcpy` for every
+/// short string): the first 64 bytes (padded) in one piece, the rest in pieces of 32, and the
+/// real length. Nearly every `AAA label+offset y=` and microword fits the first piece.
+#[derive(Clone, Debug)]
 struct Rendered {
-    chunks: Box<[[u8; 32]]>,
+    head: [u8; 64],
+    rest: Box<[[u8; 32]]>,
     len: usize,
 }
 
 impl Rendered {
     fn new(bytes: &[u8]) -> Rendered {
-        let chunks = bytes
+        let (first, more) = bytes.split_at(bytes.len().min(64));
+        let mut head = [b' '; 64];
+        head[..first.len()].copy_from_slice(first);
+        let rest = more
             .chunks(32)
             .map(|c| {
                 let mut chunk = [b' '; 32];
@@ -243,66 +262,44 @@ impl Rendered {
             })
             .collect();
         Rendered {
-            chunks,
+            head,
+            rest,
             len: bytes.len(),
         }
     }
 
     /// The bytes an append writes (the padded length).
     fn padded(&self) -> usize {
-        self.chunks.len() * 32
+        64 + self.rest.len() * 32
     }
 }
 
-/// The cycle number as text, kept as sixteen decimal digits in two integers of eight (a byte a
-/// digit, the last digit in the low byte, each stored as digit + 0xF6): consecutive cycle
-/// numbers cost an add and a fix-up of the bytes that carried, with no division and no byte
-/// store that a wide load of the text would have to wait for. Numbers of seventeen digits and
-/// more are formatted the usual way.
+/// The cycle number as text: the ASCII digits of up to sixteen digits held in one integer, the
+/// first digit in the low byte (as they lie in memory), appended with one 16-byte store.
+/// Consecutive cycle numbers whose last digit is not 9 cost a test and an add to the last
+/// digit's byte; every tenth (and any jump) is formatted again. Numbers of seventeen digits and
+/// more are formatted the usual way. (No byte is stored and read back wide: the earlier counters
+/// that kept the text in memory stalled on that store's forwarding.)
 #[derive(Clone, Debug)]
 struct Counter {
-    /// The last eight digits.
-    lo: u64,
-    /// The eight before them.
-    hi: u64,
+    /// The text, `len` bytes from the low byte (the rest zero).
+    text: u128,
+    /// `1 << 8 * (len - 1)`: the last digit's unit.
+    unit: u128,
     len: u32,
     value: u64,
     /// `value` has more than sixteen digits.
     wide: bool,
 }
 
-/// Digit 0 in every byte.
-const ZEROS: u64 = u64::from_ne_bytes([0xF6; 8]);
-/// From a biased digit to its ASCII code: 0xF6 + d - 0xC6 = 0x30 + d.
-const TO_ASCII: u64 = u64::from_ne_bytes([0xC6; 8]);
 /// The first number of seventeen digits.
 const WIDE: u64 = 10_000_000_000_000_000;
-
-/// `biased` plus one; the bytes at 0xFF (digit 9) carry and wrap to 0 and become digit 0
-/// again. Returns the sum and how many bytes carried (8: all, and the sum is all zeros).
-#[inline(always)]
-fn increment(biased: u64) -> (u64, u32) {
-    let y = biased.wrapping_add(1);
-    let carried = y.trailing_zeros() / 8;
-    let wrapped = if carried >= 8 {
-        u64::MAX
-    } else {
-        (1u64 << (8 * carried)) - 1
-    };
-    (y | (ZEROS & wrapped), carried)
-}
-
-/// The text of `digits` biased digits of `biased`, moved to the front.
-#[inline(always)]
-fn digits_text(biased: u64, digits: u32) -> [u8; 8] {
-    ((biased - TO_ASCII) << (8 * (8 - digits))).to_be_bytes()
-}
 
 impl Counter {
     fn new() -> Self {
         let mut c = Counter {
-            lo: ZEROS,
-            hi: ZEROS,
+            text: 0,
+            unit: 0,
             len: 1,
             value: 0,
             wide: false,
@@ -311,6 +308,7 @@ impl Counter {
         c
     }
 
+    /// Formats `v` afresh.
     #[cold]
     fn set(&mut self, v: u64) {
         self.value = v;
@@ -319,103 +317,96 @@ impl Counter {
             return;
         }
         let mut b = itoa::Buffer::new();
-        let text = b.format(v).as_bytes();
-        let (mut lo, mut hi) = (ZEROS, ZEROS);
-        for (i, d) in text.iter().rev().enumerate() {
-            let d = u64::from(d - b'0');
-            if i < 8 {
-                lo += d << (8 * i);
-            } else {
-                hi += d << (8 * (i - 8));
-            }
-        }
-        (self.lo, self.hi) = (lo, hi);
-        self.len = text.len() as u32;
+        let digits = b.format(v).as_bytes();
+        let mut bytes = [0u8; 16];
+        bytes[..digits.len()].copy_from_slice(digits);
+        self.text = u128::from_le_bytes(bytes);
+        self.len = digits.len() as u32;
+        self.unit = 1 << (8 * (self.len - 1));
     }
 
     /// Appends the text of `v`.
     #[inline(always)]
     fn put(&mut self, cur: &mut Cursor, v: u64) {
-        if v == self.value.wrapping_add(1) && !self.wide {
-            let (lo, carried) = increment(self.lo);
-            self.lo = lo;
+        let last = (self.text >> (8 * (self.len - 1))) as u8;
+        if v == self.value.wrapping_add(1) && last != b'9' && !self.wide {
+            self.text += self.unit;
             self.value = v;
-            if carried >= self.len.min(8) {
-                self.carry(carried);
-            }
         } else if v != self.value || self.wide {
             self.set(v);
+            if self.wide {
+                cur.dec(v);
+                return;
+            }
         }
-        if self.wide {
-            cur.dec(v);
-            return;
-        }
-        if self.len <= 8 {
-            cur.put_n(&digits_text(self.lo, self.len), self.len as usize);
-        } else {
-            cur.put_n(&digits_text(self.hi, self.len - 8), self.len as usize - 8);
-            cur.put(&digits_text(self.lo, 8));
-        }
-    }
-
-    /// The increment of `lo` carried through `carried` bytes, as far as the first digit or
-    /// beyond: one digit more, or a carry into `hi`.
-    #[cold]
-    fn carry(&mut self, carried: u32) {
-        if carried < 8 {
-            self.len = self.len.max(carried + 1);
-            return;
-        }
-        let (hi, hi_carried) = increment(self.hi);
-        if hi_carried >= 8 {
-            // Seventeen digits.
-            self.set(self.value);
-            return;
-        }
-        self.hi = hi;
-        self.len = self.len.max(9 + hi_carried);
+        cur.put_n(&self.text.to_le_bytes(), self.len as usize);
     }
 }
 
-/// A cursor writing into the line buffer. Every line has `room` bytes free when it starts, so
-/// the fixed-size copies (which may write past what they count) stay inside the buffer.
+/// A cursor writing one line into its window of the line buffer: [`LINE_WINDOW`] bytes from the
+/// line's start, of which the line takes at most [`LINE_MAX`] (its `room`), so the fixed-size
+/// copies (which may write past what they count) stay inside the window. Positions are taken
+/// modulo [`LINE_MAX`], which they never reach: the compiler sees every fixed-size copy in
+/// bounds and checks none.
 struct Cursor<'a> {
-    buf: &'a mut [u8],
+    buf: &'a mut [u8; LINE_WINDOW],
     pos: usize,
 }
 
+/// The most one line takes: the widest rendered texts are cut to [`RENDERED_MAX`] so that
+/// `64 + 2 (RENDERED_MAX + 64) + CHANGES_ROOM` stays below it.
+const LINE_MAX: usize = 1 << 13;
+/// The window a line is written into: twice [`LINE_MAX`].
+const LINE_WINDOW: usize = 2 * LINE_MAX;
+/// The most a rendered `label+offset` or microword takes (a longer label is cut there).
+const RENDERED_MAX: usize = 1024;
+const _: () = assert!(64 + 2 * (RENDERED_MAX + 64) + CHANGES_ROOM <= LINE_MAX);
+
 impl Cursor<'_> {
+    /// The cursor's position as the compiler can bound it.
+    #[inline(always)]
+    fn at(&self) -> usize {
+        self.pos & (LINE_MAX - 1)
+    }
+
     /// Appends `bytes`.
     #[inline(always)]
     fn put<const N: usize>(&mut self, bytes: &[u8; N]) {
-        self.buf[self.pos..self.pos + N].copy_from_slice(bytes);
+        let p = self.at();
+        self.buf[p..p + N].copy_from_slice(bytes);
         self.pos += N;
     }
 
     /// Copies `bytes` but counts only the first `n` of them.
     #[inline(always)]
     fn put_n<const N: usize>(&mut self, bytes: &[u8; N], n: usize) {
-        self.buf[self.pos..self.pos + N].copy_from_slice(bytes);
+        let p = self.at();
+        self.buf[p..p + N].copy_from_slice(bytes);
         self.pos += n;
     }
 
     #[inline(always)]
     fn byte(&mut self, b: u8) {
-        self.buf[self.pos] = b;
+        let p = self.at();
+        self.buf[p] = b;
         self.pos += 1;
     }
 
     #[inline]
     fn slice(&mut self, bytes: &[u8]) {
-        self.buf[self.pos..self.pos + bytes.len()].copy_from_slice(bytes);
+        let p = self.at();
+        self.buf[p..p + bytes.len()].copy_from_slice(bytes);
         self.pos += bytes.len();
     }
 
     #[inline(always)]
     fn rendered(&mut self, r: &Rendered) {
         let start = self.pos;
-        for chunk in r.chunks.iter() {
-            self.put(chunk);
+        self.put(&r.head);
+        if !r.rest.is_empty() {
+            for chunk in r.rest.iter() {
+                self.put(chunk);
+            }
         }
         self.pos = start + r.len;
     }
@@ -810,9 +801,17 @@ impl<W: Write> Observer for TextTrace<W> {
             shift: 32 - 4 * digits as u32,
         };
         let a = usize::from(info.address) & (MICROSTORE_WORDS - 1);
+        // The buffer holds `FLUSH_AT + LINE_WINDOW` bytes and `pos` is below `FLUSH_AT` here.
+        let Some(window) = self
+            .buf
+            .get_mut(self.pos..self.pos + LINE_WINDOW)
+            .and_then(|w| <&mut [u8; LINE_WINDOW]>::try_from(w).ok())
+        else {
+            unreachable!("the line buffer has a window after every line start")
+        };
         let mut cur = Cursor {
-            buf: &mut self.buf,
-            pos: self.pos,
+            buf: window,
+            pos: 0,
         };
         format_line(
             &mut cur,
@@ -824,8 +823,8 @@ impl<W: Write> Observer for TextTrace<W> {
             &mut self.counter,
         );
         cur.byte(b'\n');
-        debug_assert!(cur.pos - self.pos <= self.room, "a line fits its room");
-        self.pos = cur.pos;
+        debug_assert!(cur.pos <= self.room, "a line fits its room");
+        self.pos += cur.pos;
         self.lines += 1;
         if self.pos >= FLUSH_AT {
             if let Err(e) = self.write_out() {
@@ -886,7 +885,7 @@ mod tests {
     #[test]
     fn the_counter_counts_up_and_jumps() {
         let mut c = Counter::new();
-        let mut buf = vec![0u8; 64];
+        let mut buf = [0u8; LINE_WINDOW];
         let mut text = |v: u64| {
             let mut cur = Cursor {
                 buf: &mut buf,
@@ -909,6 +908,15 @@ mod tests {
         for v in [u64::MAX - 1, u64::MAX, 12, 13, 99, 100] {
             assert_eq!(text(v), v.to_string());
         }
+    }
+
+    #[test]
+    fn long_texts_are_cut_at_a_character_boundary() {
+        assert_eq!(cut("loop+2"), "loop+2");
+        let long = "é".repeat(RENDERED_MAX);
+        let c = cut(&long);
+        assert!(c.len() <= RENDERED_MAX - 16 && c.len() >= RENDERED_MAX - 18);
+        assert!(long.starts_with(c));
     }
 
     #[test]
