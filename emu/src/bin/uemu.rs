@@ -164,6 +164,12 @@ fn read(path: &Path) -> Result<Vec<u8>, Usage> {
     std::fs::read(path).map_err(|e| Usage(format!("{}: cannot read: {e}", path.display())))
 }
 
+/// Whether the machine gives this process more than one CPU (then the text trace's writes go
+/// to a thread of their own and overlap the stepping and formatting).
+fn second_cpu() -> bool {
+    std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)
+}
+
 fn create(path: &Path) -> Result<BufWriter<File>, Usage> {
     File::create(path)
         .map(|f| BufWriter::with_capacity(1 << 20, f))
@@ -309,8 +315,16 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
         Some(path) => {
             let out = create(path)?;
             Some(match args.trace_format {
-                // The text trace writes whole buffers of its own: the file itself, no BufWriter.
-                TraceFormat::Text => Box::new(TextTrace::new(out.into_parts().0, filter)),
+                // The text trace writes whole buffers of its own: the file itself, no BufWriter;
+                // from a writer thread when there is a second CPU to run it on.
+                TraceFormat::Text => {
+                    let file = out.into_parts().0;
+                    if second_cpu() {
+                        Box::new(TextTrace::in_background(file, filter))
+                    } else {
+                        Box::new(TextTrace::new(file, filter))
+                    }
+                }
                 TraceFormat::Json => Box::new(JsonTrace::new(out, filter)),
                 TraceFormat::Vcd => Box::new(VcdTrace::new(
                     out,

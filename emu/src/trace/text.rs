@@ -194,9 +194,9 @@ impl<W: Write + Send + 'static> TextTrace<W> {
     /// buffers of about 256 KiB in flight, so memory stays flat; the running thread waits when
     /// the writer falls behind). Give it the file itself: it writes in whole buffers.
     ///
-    /// On the project's 2-CPU machine this measured no faster than [`TextTrace::new`] (the
-    /// scheduler runs the writer on the running thread's CPU; `emu/README.md`, "Speed"), so the
-    /// CLI writes from the running thread.
+    /// It pays where the writer gets a CPU of its own: the kernel's copy into the page cache
+    /// then overlaps the stepping and formatting (`uemu run --trace` uses it when the process
+    /// has more than one CPU; `emu/README.md`, "Speed", has the figures of both).
     pub fn in_background(out: W, filter: TraceFilter) -> Self {
         TextTrace::with_sink(Sink::Worker(Worker::spawn(out, BUFFERS)), filter)
     }
