@@ -22,6 +22,12 @@ impl RunLimits {
     }
 }
 
+/// Words the lean loop of watched cycles leaves to the general one: an unprogrammed word or a
+/// breakpoint (stops), a marked word (mark events), and the words that call the host or stop
+/// (SLOW: the mailbox, the output port, a halt; BOARD: the strobe).
+const LEAN_EXCLUDE: u16 =
+    touch::UNPROGRAMMED | touch::BREAK | touch::MARK | touch::SLOW | touch::BOARD;
+
 impl Machine {
     /// Runs with no host callbacks and no observer.
     pub fn run_for(&mut self, cycles: u64) -> Stop {
@@ -81,6 +87,28 @@ impl Machine {
                 }
                 if watch.is_active() {
                     observer.begin(self);
+                }
+            }
+            if watch.is_active() && self.marks.inside == mark::OUTSIDE {
+                // Watched cycles of words with no host-visible effect, outside every marked
+                // region: the full step and the observer, nothing else to check.
+                let until = limits.max_cycles.min(watch.until());
+                let mut ran = false;
+                while self.cycle < until
+                    && self.ops[usize::from(self.pc)].touches & LEAN_EXCLUDE == 0
+                {
+                    ran = true;
+                    let fault = self.step_full(&mut info);
+                    let flow = observer.cycle(&info, self);
+                    if let Some(fault) = fault {
+                        return self.set_fault(fault);
+                    }
+                    if flow == Flow::Pause {
+                        return self.stop(StopReason::Paused);
+                    }
+                }
+                if ran {
+                    continue;
                 }
             }
             let budget = self.fast_budget(limits.max_cycles.min(watch.until()));
