@@ -8,7 +8,7 @@ use crate::machine::{Fault, Machine};
 use crate::observe::CycleInfo;
 use crate::pipe::Stage;
 use isa::am2901::{AluFlags, Destination, ShiftInputs};
-use isa::am2910::{Enable, Inputs};
+use isa::am2910::{Enable, Events, Inputs, StackOp, YSource};
 use isa::machine::{AngleUnit, StatusRegister, condition, joint_index, linkage_inputs};
 use isa::microword::{DSource, Strobe, YDest};
 
@@ -172,8 +172,20 @@ impl Machine {
         }
 
         // 7. The Am2910 and the pipeline register.
-        let (action, seq_out, events) = self.seq.step_action(&inputs);
-        self.pc = seq_out.y;
+        // The word's Table I lines (with /RLD) say when the edge only advances uPC.
+        let line = usize::from(cond.unwrap_or(true)) * 2 + usize::from(self.seq.register() == 0);
+        let (next, next_source, stack, events) = if op.actions[line] == 0 {
+            (
+                self.seq.advance(inputs.ci),
+                YSource::PC,
+                StackOp::Hold,
+                Events::NONE,
+            )
+        } else {
+            let (action, seq_out, events) = self.seq.step_action(&inputs);
+            (seq_out.y, action.y, action.stack, events)
+        };
+        self.pc = next;
 
         // 8. The table unit, indexed by the counters before the edge.
         let lookup =
@@ -225,9 +237,9 @@ impl Machine {
             y,
             flags,
             condition: cond,
-            next: seq_out.y,
-            next_source: Some(action.y),
-            stack: Some(action.stack),
+            next,
+            next_source: Some(next_source),
+            stack: Some(stack),
             sequencer_events: events,
             lookup,
             popped,

@@ -484,7 +484,8 @@ impl Events {
     /// Whether any event happened.
     #[inline]
     pub const fn any(&self) -> bool {
-        self.push_on_full || self.pop_on_empty || self.empty_stack_read
+        // Without short-circuit: one test of three flags, no branch each.
+        self.push_on_full | self.pop_on_empty | self.empty_stack_read
     }
 }
 
@@ -665,6 +666,16 @@ impl Sequencer {
     pub fn step(&mut self, inputs: &Inputs) -> (Outputs, Events) {
         let (_, outputs, events) = self.step_action(inputs);
         (outputs, events)
+    }
+
+    /// The edge of a cycle whose Table I line is Y = uPC with the stack and the register held
+    /// (CONT, a failed CJP, ...; `/RLD` HIGH), the commonest one: uPC <- uPC + CI. Returns Y
+    /// (the uPC before the edge). The same as [`step`](Self::step) with such inputs; no event.
+    #[inline(always)]
+    pub fn advance(&mut self, ci: bool) -> u16 {
+        let y = self.upc;
+        self.upc = y.wrapping_add(u16::from(ci)) & ADDRESS_MASK;
+        y
     }
 
     /// [`step`](Self::step), also returning the Table I line it applied ([`action`](Self::action)
