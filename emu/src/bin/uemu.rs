@@ -337,14 +337,21 @@ fn run(args: RunArgs) -> Result<ExitCode, Usage> {
     };
     let mut profiler = args.report.map(|_| Profiler::new(&machine));
     let mut observers = Observers::new();
-    if let Some(t) = trace.as_mut() {
-        observers.push(t.as_mut());
-    }
-    if let Some(p) = profiler.as_mut() {
-        observers.push(p);
-    }
-    let stop = machine.run(&mut host, &mut observers, RunLimits::until(args.max_cycles));
-    if let Err(e) = observers.finish(&machine) {
+    // A trace alone is the run's observer itself (no list to go through every cycle).
+    let sole: &mut dyn Observer = match (trace.as_mut(), profiler.as_mut()) {
+        (Some(t), None) => t.as_mut(),
+        (t, p) => {
+            if let Some(t) = t {
+                observers.push(t.as_mut());
+            }
+            if let Some(p) = p {
+                observers.push(p);
+            }
+            &mut observers
+        }
+    };
+    let stop = machine.run(&mut host, sole, RunLimits::until(args.max_cycles));
+    if let Err(e) = sole.finish(&machine) {
         let path = args.trace.as_deref().unwrap_or(Path::new("trace"));
         return Err(Usage(format!(
             "{}: cannot write the trace: {e}",
