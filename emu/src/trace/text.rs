@@ -9,7 +9,8 @@
 //!
 //! 1. the cycle number (from 0 at power-on), in decimal;
 //! 2. the address of the executing word (the microaddress in the pipeline), three hex digits;
-//! 3. `label+offset` from the nearest global label at or below it (`-` without one);
+//! 3. `label+offset` from the nearest global label at or below it (`-` without one; cut to its
+//!    first 1008 bytes, at a character boundary, should a label be longer);
 //! 4. `y=` the Am2901 Y bus: a datapath word, as hex digits, one per four bits of the datapath
 //!    (eight for 32 bits), without `0x`;
 //! 5. the ALU flags of this cycle, `CVNZ` with `.` for a clear flag (what `sl=LOAD` would latch);
