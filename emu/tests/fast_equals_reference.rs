@@ -916,3 +916,88 @@ proptest! {
         check_callback_order(&case, &marks, every)?;
     }
 }
+
+/// An observer of every cycle that asks for a pause after every `every`-th cycle it sees, and
+/// logs the cycle numbers it saw.
+struct PausingObserver {
+    every: u64,
+    seen: Vec<u64>,
+}
+
+impl emu::Observer for PausingObserver {
+    fn cycle(&mut self, info: &emu::CycleInfo, _machine: &Machine) -> emu::Flow {
+        self.seen.push(info.cycle);
+        if self.seen.len() as u64 % self.every == 0 {
+            emu::Flow::Pause
+        } else {
+            emu::Flow::Continue
+        }
+    }
+}
+
+/// Runs `case` watched by a [`PausingObserver`] (every cycle through the full step, most of
+/// them in the run's lean loop of watched cycles), resuming after each pause, against the
+/// reference run to the same cycles: each pause comes right after the cycle that asked for it,
+/// the states agree there, and the observer sees every cycle once, in order.
+fn check_observer_pauses(case: &Case, every: u64) -> Result<(), TestCaseError> {
+    let (config, image) = build(case);
+    let options = options(case);
+    let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
+    let mut r = Reference::new(config, image, options).unwrap();
+    for (slot, t) in case.tables.iter().enumerate() {
+        m.set_table(slot + 1, t.clone()).unwrap();
+        r.set_table(slot + 1, t.clone()).unwrap();
+    }
+    let mut host = Recorder::new();
+    host.queue(case.mailbox.iter().copied());
+    r.queue_mailbox(case.mailbox.iter().copied());
+    m.set_stop_request(case.stop);
+    r.set_stop_request(case.stop);
+    let mut observer = PausingObserver {
+        every,
+        seen: Vec::new(),
+    };
+    let limit = case.slices.iter().sum::<u64>();
+    let mut pauses = 0u64;
+    for _ in 0..10_000 {
+        let before = observer.seen.len() as u64;
+        let stop = m.run(&mut host, &mut observer, RunLimits::until(limit));
+        let stop_r = r.run(stop.cycle);
+        prop_assert_eq!(m.arch_state(), r.arch_state());
+        if stop.reason == StopReason::Paused {
+            // The observer's own pause (the host never asks for one).
+            prop_assert_eq!(observer.seen.len() as u64 % every, 0);
+            prop_assert!(observer.seen.len() as u64 > before);
+            prop_assert_eq!(stop.cycle, observer.seen.last().copied().unwrap_or(0) + 1);
+            pauses += 1;
+        } else {
+            prop_assert_eq!(stop, stop_r);
+            break;
+        }
+    }
+    let expected: Vec<u64> = (0..observer.seen.len() as u64).collect();
+    prop_assert_eq!(&observer.seen, &expected);
+    // Every `every`-th cycle paused the run, but a last one that also halted or faulted.
+    let asked = observer.seen.len() as u64 / every;
+    prop_assert!(
+        pauses == asked || pauses + 1 == asked,
+        "{} pauses of {}",
+        pauses,
+        asked
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// Pauses asked by an observer of every cycle: the run stops after that cycle and goes on
+    /// from there exactly as an unwatched machine (the reference) does.
+    #[test]
+    fn observer_pauses_stop_after_their_cycle_and_resume_exactly(
+        case in case(),
+        every in prop::sample::select(vec![1u64, 2, 7, 50]),
+    ) {
+        check_observer_pauses(&case, every)?;
+    }
+}
