@@ -214,7 +214,9 @@ fn build(case: &Case) -> (MachineConfig, RomImage) {
     (config, image)
 }
 
-fn check(case: &Case) -> Result<(), TestCaseError> {
+/// The machine and the reference of `case`'s random program, with its tables, mailbox words
+/// (the machine's through a recording host) and stop request.
+fn machine_and_reference(case: &Case) -> (Machine, Reference, Recorder) {
     let (config, image) = build(case);
     let options = options(case);
     let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
@@ -228,6 +230,11 @@ fn check(case: &Case) -> Result<(), TestCaseError> {
     r.queue_mailbox(case.mailbox.iter().copied());
     m.set_stop_request(case.stop);
     r.set_stop_request(case.stop);
+    (m, r, host)
+}
+
+fn check(case: &Case) -> Result<(), TestCaseError> {
+    let (mut m, mut r, mut host) = machine_and_reference(case);
     let mut trace = TextTrace::new(std::io::sink(), TraceFilter::all());
     let mut target = 0;
     for &slice in &case.slices {
@@ -940,19 +947,7 @@ impl emu::Observer for PausingObserver {
 /// reference run to the same cycles: each pause comes right after the cycle that asked for it,
 /// the states agree there, and the observer sees every cycle once, in order.
 fn check_observer_pauses(case: &Case, every: u64) -> Result<(), TestCaseError> {
-    let (config, image) = build(case);
-    let options = options(case);
-    let mut m = Machine::new(config.clone(), Program::new(image.clone(), None), options).unwrap();
-    let mut r = Reference::new(config, image, options).unwrap();
-    for (slot, t) in case.tables.iter().enumerate() {
-        m.set_table(slot + 1, t.clone()).unwrap();
-        r.set_table(slot + 1, t.clone()).unwrap();
-    }
-    let mut host = Recorder::new();
-    host.queue(case.mailbox.iter().copied());
-    r.queue_mailbox(case.mailbox.iter().copied());
-    m.set_stop_request(case.stop);
-    r.set_stop_request(case.stop);
+    let (mut m, mut r, mut host) = machine_and_reference(case);
     let mut observer = PausingObserver {
         every,
         seen: Vec::new(),
