@@ -70,9 +70,9 @@ pub(crate) fn shift_inputs(
 
 /// Words whose cycle is more than the Am2901, the status register, the Am2910, the table unit
 /// and the timer's count: everything else the full step does (mailbox, Y-bus destinations, the
-/// step former, the strobe, the tick's acknowledge, D from a block other than the table).
-const NOT_PLAIN: u16 =
-    touch::SLOW | touch::BOARD | touch::STEP_FORMER | touch::SCRATCH_WRITE | touch::D_BLOCK;
+/// step former, the strobe, the tick's acknowledge). A plain word's D is its constant or the
+/// table's data register (the other blocks' D is for [`touch::D_BLOCK`] words not from TAB).
+const NOT_PLAIN: u16 = touch::SLOW | touch::BOARD | touch::STEP_FORMER | touch::SCRATCH_WRITE;
 
 /// What [`Machine::rare_blocks`] returns: popped, output, halted, scratch, strobe.
 type RareBlocks = (
@@ -89,7 +89,9 @@ impl Machine {
     #[inline]
     pub(crate) fn step_full(&mut self, info: &mut CycleInfo) -> Option<Fault> {
         let op = &self.ops[usize::from(self.pc)];
-        if op.touches & NOT_PLAIN == 0 && op.dsrc != DSource::TAB {
+        if op.touches & NOT_PLAIN == 0
+            && (op.touches & touch::D_BLOCK == 0 || op.dsrc == DSource::TAB)
+        {
             self.step_word::<true>(info)
         } else {
             self.step_word::<false>(info)
@@ -97,8 +99,8 @@ impl Machine {
     }
 
     /// [`Machine::step_full`] for one kind of word: with `PLAIN`, a word that touches none of
-    /// [`NOT_PLAIN`] and takes D from itself, whose cycle leaves the blocks of steps 10 to 12
-    /// alone (one source, two instances: the common word's leaves the rare blocks out).
+    /// [`NOT_PLAIN`] and takes D from itself or the table, whose cycle leaves the blocks of steps
+    /// 10 to 12 alone (one source, two instances: the common word's leaves the rare blocks out).
     fn step_word<const PLAIN: bool>(&mut self, info: &mut CycleInfo) -> Option<Fault> {
         let address = self.pc;
         // Read in place (a copy of the whole `Op` costs more than the loads of the fields used).
@@ -108,8 +110,11 @@ impl Machine {
         let mut mailbox_empty_read = false;
 
         // 1. The D bus: the word's constant unless a block drives it (MBOX words are SLOW).
-        let d = if PLAIN || op.touches & (touch::D_BLOCK | touch::SLOW) == 0 {
+        let d = if op.touches & (touch::D_BLOCK | touch::SLOW) == 0 {
             op.d_const
+        } else if PLAIN {
+            // A plain word's block is the table.
+            self.table.data & mask
         } else {
             match op.dsrc {
                 DSource::IMM | DSource::IMMH | DSource::ZERO => op.d_const,
