@@ -74,14 +74,20 @@ pub(crate) fn shift_inputs(
 /// table's data register (the other blocks' D is for [`touch::D_BLOCK`] words not from TAB).
 const NOT_PLAIN: u16 = touch::SLOW | touch::BOARD | touch::STEP_FORMER | touch::SCRATCH_WRITE;
 
-/// What [`Machine::rare_blocks`] returns: popped, output, halted, scratch, strobe.
-type RareBlocks = (
-    Option<u32>,
-    Option<u32>,
-    bool,
-    Option<(u8, u32, u32)>,
-    Option<StepEvent>,
-);
+/// What the rare blocks (steps 10 to 12, [`Machine::rare_blocks`]) did in a cycle.
+#[derive(Default)]
+struct Rare {
+    /// The mailbox word taken out.
+    popped: Option<u32>,
+    /// The output port write.
+    output: Option<u32>,
+    /// The word halted the machine.
+    halted: bool,
+    /// A scratchpad write: (address, old value, new value).
+    scratch: Option<(u8, u32, u32)>,
+    /// The step strobe.
+    strobe: Option<StepEvent>,
+}
 
 impl Machine {
     /// One cycle through the full model. Returns a machine fault raised at this edge (the edge
@@ -221,8 +227,14 @@ impl Machine {
             self.timer.clock(load, op.ydst == YDest::TACK);
         }
         // 10 to 12 (the rare blocks).
-        let (popped, output, halted, scratch, strobe) = if PLAIN {
-            (None, None, false, None, None)
+        let Rare {
+            popped,
+            output,
+            halted,
+            scratch,
+            strobe,
+        } = if PLAIN {
+            Rare::default()
         } else {
             self.rare_blocks(y, flags, cond, address, mailbox_empty_read, &mut fault)
         };
@@ -265,9 +277,7 @@ impl Machine {
     }
 
     /// Steps 10 to 12 of the full step: the mailbox, the Y-bus destinations, the step former
-    /// and the strobe. Returns the word popped, the output port write, whether it halted, the
-    /// scratchpad write and the strobe; a fault of the mailbox goes into `fault`.
-    #[allow(clippy::too_many_arguments)]
+    /// and the strobe; a fault of the mailbox goes into `fault`.
     #[inline]
     fn rare_blocks(
         &mut self,
@@ -277,7 +287,7 @@ impl Machine {
         address: u16,
         mailbox_empty_read: bool,
         fault: &mut Option<Fault>,
-    ) -> RareBlocks {
+    ) -> Rare {
         let op = &self.ops[usize::from(address)];
         // 10. The mailbox.
         let popped = if op.dsrc == DSource::MBOX {
@@ -344,7 +354,13 @@ impl Machine {
             }
         });
 
-        (popped, output, halted, scratch, strobe)
+        Rare {
+            popped,
+            output,
+            halted,
+            scratch,
+            strobe,
+        }
     }
 
     /// Counts the Am2910's events; in strict mode the first is a fault.
