@@ -52,6 +52,15 @@ pub enum CodegenError {
         /// The joint (1-based).
         joint: usize,
     },
+    /// A rule the microprogram does not implement (the fixed-point model's switched elevation
+    /// test for theta2).
+    #[error(
+        "profile {profile}: the switched elevation test for theta2 (elevation_switch) is in the models only, not in the microprogram"
+    )]
+    ModelOnly {
+        /// The profile's name.
+        profile: String,
+    },
     /// A dead band that no immediate can hold.
     #[error("theta{joint}: dead band {band} fits neither a 16-bit immediate nor imm << 16")]
     Band {
@@ -440,6 +449,11 @@ fn track_call(x: &[Op], y: &[Op]) -> Result<String, CodegenError> {
 /// included before the program that uses it).
 pub fn generate(model: &Interpolator) -> Result<[(String, String); 2], CodegenError> {
     let profile = &model.profile;
+    if model.program.theta2_switch.is_some() {
+        return Err(CodegenError::ModelOnly {
+            profile: profile.name.clone(),
+        });
+    }
     let mut checks = String::new();
     writeln!(
         checks,

@@ -111,7 +111,7 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &paper,
-        "paper + switched elevation test for theta2 (float study: no product, 17 to 19 more cycles)",
+        "paper + switched elevation test for theta2 (fixed-point model, no microcode: no product, 17 to 19 more cycles)",
         &|p| p.elevation_switch = true,
     ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
@@ -153,7 +153,7 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &precision,
-        "precision + switched elevation test for theta2 (float study: no product, 17 to 19 more cycles)",
+        "precision + switched elevation test for theta2 (fixed-point model, no microcode: no product, 17 to 19 more cycles)",
         &|p| p.elevation_switch = true,
     ));
     out
@@ -286,10 +286,12 @@ pub fn evaluate(
     let mut rows = Vec::new();
     for (name, profile) in combinations() {
         let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
-        // A float study has no microprogram (the multiplier's studies, and the switched
-        // elevation test, whose microcode is not written).
+        // A model study has no microprogram: the multiplier's studies (float only) and the
+        // switched elevation test (fixed point, its microcode not written).
         let (form, line, all) = if profile.float_only() {
             (Form::Float, None, None)
+        } else if profile.model_only() {
+            (Form::Fixed, None, None)
         } else {
             let program = build(root, scratch, &model)?;
             (

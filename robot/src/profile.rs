@@ -173,13 +173,14 @@ pub struct Profile {
     /// (the elevation direction's components), so also a multiplier.
     #[serde(default)]
     pub elevation: bool,
-    /// A study, in the float model only: theta2 on a product-free stand-in for the elevation
-    /// error (`track::elevation_weights`): the Z error where |Z| <= r / 2, the radial error
-    /// signed by Z where |Z| > 2 r, their sum between, with the band of half a step's motion
-    /// along that direction (`r dtheta / 2`, `|Z| dtheta / 2` or both). The radial error is the
-    /// lateral coordinate theta1 does not test, over the sign of s1 or c1 (the comparators).
-    /// The machine could run it (no multiplier), but its microcode is not written
-    /// (`microcode/README.md`), so the fixed-point model refuses it too.
+    /// A study, in the models only: theta2 on a product-free stand-in for the elevation error
+    /// (`track::elevation_weights`, `track::switch_weights`): the Z error where |Z| <= r / 2,
+    /// the radial error signed by Z where |Z| > 2 r, their sum between, with the band of half a
+    /// step's motion along that direction (`r dtheta / 2`, `|Z| dtheta / 2` or both). The
+    /// radial error is the lateral coordinate theta1 does not test, over the sign of s1 or c1
+    /// (the comparators). The machine could run it (no multiplier) and the fixed-point model
+    /// does (`track::program::Theta2Switch`), but its microcode is not written
+    /// (`microcode/README.md`): the code generator refuses it.
     #[serde(default)]
     pub elevation_switch: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
@@ -309,7 +310,13 @@ impl Profile {
 
     /// The profile asks for a rule only the float model has (`azimuth_elevation`, `elevation`).
     pub fn float_only(&self) -> bool {
-        self.azimuth_elevation || self.elevation || self.elevation_switch
+        self.azimuth_elevation || self.elevation
+    }
+
+    /// The profile asks for a rule the fixed-point model has and the microprogram does not
+    /// (`elevation_switch`): it runs in the models only.
+    pub fn model_only(&self) -> bool {
+        self.float_only() || self.elevation_switch
     }
 
     /// A profile from TOML: the built-in profile named by `base` (default `paper`) with the

@@ -21,7 +21,7 @@ mod fixed;
 mod float;
 pub mod program;
 
-pub use fixed::{FixedTracker, fixed_error_sign};
+pub use fixed::{FixedTracker, fixed_error_sign, switch_weights};
 pub use float::{FloatTracker, elevation_weights, float_error_sign};
 
 use crate::dda::{DdaError, PhasedDda};
@@ -382,7 +382,7 @@ pub enum TrackError {
     },
     /// The profile asks for a rule only the float model has (`Profile::float_only`).
     #[error(
-        "profile {0}: the azimuth and elevation rules (they need a multiplier) and the switched elevation test exist in the float model only"
+        "profile {0}: the azimuth and elevation rules (they need a multiplier) exist in the float model only"
     )]
     FloatOnly(String),
     /// The DDA refused a segment.
@@ -434,7 +434,12 @@ impl Interpolator {
     pub fn new(geometry: Geometry, profile: &Profile) -> Result<Interpolator, TrackError> {
         profile.validate()?;
         let tables = Tables::build(&geometry, profile)?;
-        let program = IterationProgram::new(&tables, profile.theta2_lever, profile.theta2_band);
+        let program = IterationProgram::with_switch(
+            &tables,
+            profile.theta2_lever,
+            profile.theta2_band,
+            profile.elevation_switch,
+        );
         Ok(Interpolator {
             geometry,
             profile: profile.clone(),

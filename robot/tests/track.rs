@@ -438,10 +438,10 @@ fn the_switched_elevation_study_follows_the_arm_near_vertical_without_a_product(
         .iter()
         .find(|j| j.name == "rnd-s1985-high-5")
         .expect("the fixed-seed set has the job");
-    let worst = |profile: &Profile| {
+    let worst = |profile: &Profile, form| {
         let run = robot::track::Interpolator::new(Geometry::PAPER, profile)
             .unwrap()
-            .run(job, robot::track::Form::Float)
+            .run(job, form)
             .unwrap();
         robot::measure::measure(&run, job, &Geometry::PAPER, &Default::default())
             .report
@@ -449,16 +449,33 @@ fn the_switched_elevation_study_follows_the_arm_near_vertical_without_a_product(
     };
     let mut switched = Profile::paper();
     switched.elevation_switch = true;
-    assert!(switched.float_only());
-    assert!(matches!(
-        robot::track::Interpolator::new(Geometry::PAPER, &switched)
-            .unwrap()
-            .run(job, robot::track::Form::Fixed),
-        Err(robot::track::TrackError::FloatOnly(_))
-    ));
-    let (z_test, switch) = (worst(&Profile::paper()), worst(&switched));
-    assert!(z_test > 0.18, "the Z test: {z_test} mm");
-    assert!(switch < 0.15, "the switched test: {switch} mm");
+    // In both models (no product), not in the microprogram.
+    assert!(!switched.float_only() && switched.model_only());
+    use robot::track::Form::{Fixed, Float};
+    for form in [Float, Fixed] {
+        let (z_test, switch) = (worst(&Profile::paper(), form), worst(&switched, form));
+        assert!(z_test > 0.18, "the Z test, {form:?}: {z_test} mm");
+        assert!(switch < 0.15, "the switched test, {form:?}: {switch} mm");
+    }
+}
+
+#[test]
+fn the_fixed_point_switched_elevation_weights_are_the_float_ones() {
+    use robot::track::{elevation_weights, switch_weights};
+    let b = |w: (bool, bool)| (f64::from(u8::from(w.0)), f64::from(u8::from(w.1)));
+    for z in [
+        -900, -801, -800, -401, -400, -201, -200, 0, 199, 200, 201, 800, 801, 5000,
+    ] {
+        for r in [-400, 0, 1, 400, 401] {
+            let (zf, rf) = (f64::from(z), f64::from(r));
+            assert_eq!(
+                b(switch_weights(z, r)),
+                elevation_weights(zf, rf),
+                "z {z}, r {r}"
+            );
+        }
+    }
+    assert_eq!(switch_weights(i32::MIN, i32::MAX), (true, true));
 }
 
 #[test]

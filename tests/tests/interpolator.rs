@@ -503,63 +503,78 @@ fn the_design_space_builds_each_combination_into_the_real_microprogram() {
     let _ = std::fs::remove_dir_all(&scratch);
 }
 
+/// The worst path error of the fixed-point model `m` over the `jobs` that the checks accept at
+/// `rate` (two threads), and the job that has it.
+fn worst_fixed(m: &Interpolator, jobs: Vec<Job>, rate: f64) -> (f64, String) {
+    let worst = |a: (f64, String), b: (f64, String)| if b.0 > a.0 { b } else { a };
+    std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .chunks(jobs.len().div_ceil(2).max(1))
+            .map(|chunk| {
+                s.spawn(move || {
+                    chunk
+                        .iter()
+                        .filter(|j| {
+                            j.check_job(&Geometry::PAPER, &robot::kinematics::Limits::PAPER, rate)
+                                .is_ok()
+                        })
+                        .filter_map(|j| {
+                            let run = m.run(j, Form::Fixed).ok()?;
+                            let r = robot::measure::measure(
+                                &run,
+                                j,
+                                &Geometry::PAPER,
+                                &Default::default(),
+                            )
+                            .report;
+                            Some((r.path_error_max_mm, j.name.clone()))
+                        })
+                        .fold((0.0f64, String::new()), worst)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .fold((0.0f64, String::new()), worst)
+    })
+}
+
+/// Checks issue #7's bound for the paper's settings, 0.15 mm at 50 and 100 cm/s, on the
+/// fixed-seed random set of `count` jobs and on the default suite, in fixed point.
+fn meets_the_paper_goal(p: &Profile, count: usize) {
+    let m = model(p);
+    let set = interp::design::random_set(count, 1985, 500.0);
+    assert_eq!(set.len(), count);
+    let rate = p.max_joint_rate_rad_s();
+    for feed in [500.0, 1000.0] {
+        let (e, name) = worst_fixed(&m, interp::design::at_feed(&set, feed), rate);
+        assert!(e <= 0.15, "{feed} mm/s: {name} errs {e:.4} mm");
+    }
+    let (e, name) = worst_fixed(&m, default_suite(), rate);
+    assert!(e <= 0.15, "suite: {name} errs {e:.4} mm");
+}
+
 #[test]
 fn the_paper_profile_meets_its_goal_on_the_fixed_seed_random_set() {
     // Issue #7's goal for the paper profile: at most 0.15 mm on the default suite and on the
     // fixed-seed random set of the main job (20 reachable jobs), at 50 and 100 cm/s, in fixed
     // point (the microprogram's step stream equals the model's: the main job and the tests
     // above check that). At 100 cm/s only the jobs the checks and the DDA accept run.
-    let p = Profile::paper();
-    let m = model(&p);
-    let set = interp::design::random_set(20, 1985, 500.0);
-    assert_eq!(set.len(), 20);
-    let rate = p.max_joint_rate_rad_s();
-    let worst =
-        |jobs: Vec<robot::job::Job>| {
-            std::thread::scope(|s| {
-                let handles: Vec<_> = jobs
-                    .chunks(jobs.len().div_ceil(2))
-                    .map(|chunk| {
-                        let m = &m;
-                        s.spawn(move || {
-                            chunk
-                                .iter()
-                                .filter(|j| {
-                                    j.check_job(
-                                        &Geometry::PAPER,
-                                        &robot::kinematics::Limits::PAPER,
-                                        rate,
-                                    )
-                                    .is_ok()
-                                })
-                                .filter_map(|j| {
-                                    let run = m.run(j, Form::Fixed).ok()?;
-                                    let r = robot::measure::measure(
-                                        &run,
-                                        j,
-                                        &Geometry::PAPER,
-                                        &Default::default(),
-                                    )
-                                    .report;
-                                    Some((r.path_error_max_mm, j.name.clone()))
-                                })
-                                .fold(
-                                    (0.0f64, String::new()),
-                                    |a, b| if b.0 > a.0 { b } else { a },
-                                )
-                        })
-                    })
-                    .collect();
-                handles.into_iter().map(|h| h.join().unwrap()).fold(
-                    (0.0f64, String::new()),
-                    |a, b| if b.0 > a.0 { b } else { a },
-                )
-            })
-        };
-    for feed in [500.0, 1000.0] {
-        let (e, name) = worst(interp::design::at_feed(&set, feed));
-        assert!(e <= 0.15, "{feed} mm/s: {name} errs {e:.4} mm");
-    }
-    let (e, name) = worst(default_suite());
-    assert!(e <= 0.15, "suite: {name} errs {e:.4} mm");
+    meets_the_paper_goal(&Profile::paper(), 20);
+}
+
+#[test]
+fn the_switched_elevation_test_meets_the_paper_goal_on_the_design_reports_set() {
+    // The design report's set of 40 random jobs holds the one the paper profile's Z test misses
+    // (0.2066 mm at 50 cm/s, `interp design --random 40`); the switched elevation test for
+    // theta2 meets 0.15 mm on all of it in the fixed-point model (it has no microprogram yet:
+    // the code generator refuses it).
+    let mut p = Profile::paper();
+    p.elevation_switch = true;
+    assert!(matches!(
+        interp::codegen::generate(&model(&p)),
+        Err(interp::codegen::CodegenError::ModelOnly { .. })
+    ));
+    meets_the_paper_goal(&p, 40);
 }

@@ -14,7 +14,7 @@
 //!
 //! No floating point is used once the job is loaded.
 
-use super::program::{Decision, IterationProgram, Lever, Register, sum_terms};
+use super::program::{Decision, IterationProgram, Lever, Register, Theta2Switch, sum_terms};
 use super::{
     AngleCounters, Axis, Inputs, MachineLoad, Record, ReferenceInput, Tracker, comparators,
 };
@@ -141,6 +141,70 @@ impl<'t> FixedTracker<'t> {
     }
 }
 
+impl FixedTracker<'_> {
+    /// theta2's switched elevation test (`Profile::elevation_switch`, [`Theta2Switch`]) from
+    /// the Z error `ez` (theta2's E): `E = 2 wr sign(r) ez - wz sign(Z) er2`, where `er2` is the
+    /// lateral decision theta1 does not take this iteration (twice the radial error, signed by
+    /// s1 or c1 as the comparators give it) and the weights come from [`switch_weights`]; the
+    /// band is twice `wr |r dtheta/2| + wz |Z dtheta/2|` (the half-step band) or the profile's
+    /// constant band. Returns E in Z's fine units (halved) and its error sign. No product: the
+    /// weights are 0 or 1 and the signs are comparator outputs.
+    fn switched_elevation(
+        &self,
+        switch: &Theta2Switch,
+        c: &[u32; 6],
+        match_x: bool,
+        ez: i32,
+    ) -> (i32, i8) {
+        let sum = |terms: &[super::program::Term]| sum_terms(0, terms, self.tables, c, &self.k);
+        let (z, r) = (sum(&switch.z), sum(&switch.r));
+        let (wz, wr) = switch_weights(z, r);
+        let (_, s1neg, c1neg) = comparators(c[0], self.counters.n);
+        let (other, flip) = if match_x {
+            (&self.program.theta1_y, s1neg)
+        } else {
+            (&self.program.theta1_x, c1neg)
+        };
+        let el2 = other.evaluate(self.tables, c, &self.k, &|r| self.register(r));
+        let er2 = if flip { el2.wrapping_neg() } else { el2 };
+        let signed = |v: i32, negative: bool| if negative { v.wrapping_neg() } else { v };
+        let mut e2 = 0i32;
+        if wr {
+            e2 = e2.wrapping_add(signed(ez.wrapping_mul(2), r < 0));
+        }
+        if wz {
+            e2 = e2.wrapping_sub(signed(er2, z < 0));
+        }
+        let band2 = if self.program.theta2.band_from_lever {
+            let mut b = 0i32;
+            if wr {
+                b = b.wrapping_add(sum(&switch.r_band).wrapping_abs());
+            }
+            if wz {
+                b = b.wrapping_add(sum(&switch.z_band).wrapping_abs());
+            }
+            b.wrapping_mul(2)
+        } else {
+            self.bands[1].wrapping_mul(2)
+        };
+        (e2 >> 1, fixed_error_sign(e2, band2))
+    }
+}
+
+/// The switched elevation test's weights (`wz`, `wr`) for the tool point's `z` and `r` (the
+/// same units): `(false, true)` where `2 |z| <= |r|`, `(true, true)` up to `|z| <= 2 |r|`,
+/// `(true, false)` above (`robot::track::elevation_weights` in integers).
+pub fn switch_weights(z: i32, r: i32) -> (bool, bool) {
+    let (az, ar) = (i64::from(z).abs(), i64::from(r).abs());
+    if 2 * az <= ar {
+        (false, true)
+    } else if az <= 2 * ar {
+        (true, true)
+    } else {
+        (true, false)
+    }
+}
+
 /// The step former's error sign: `sign(E)` without a band; with a band `D`, `-1` when
 /// `E + D < 0`, else `+1` when `E - D > 0`, else 0 (the EHI word latches `E - D > 0`, the ELO
 /// word after it overrides with `-1` when `E + D < 0`; both in wrapping 32-bit arithmetic).
@@ -177,6 +241,12 @@ impl Tracker for FixedTracker<'_> {
             e[d.joint] = value;
             levers[d.joint] = lever;
             steps[d.joint] = -lever * err;
+        }
+        if let Some(switch) = &self.program.theta2_switch {
+            let (value, err) = self.switched_elevation(switch, &c, match_x, e[1]);
+            e[1] = value;
+            levers[1] = 1;
+            steps[1] = -err;
         }
         // A joint past its limit holds this iteration's steps (the microprogram checks before
         // any step). Lost tracking, the Z or the lateral error past its limit, is checked after

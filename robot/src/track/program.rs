@@ -323,6 +323,25 @@ pub struct IterationProgram {
     pub theta5: Decision,
     /// theta6: `4 C6 - 4 CSC`, lever `-1`.
     pub theta6: Decision,
+    /// The switched elevation test for theta2, if the profile asks for it (the fixed-point
+    /// model only: the microprogram does not implement it).
+    pub theta2_switch: Option<Theta2Switch>,
+}
+
+/// The sums the switched elevation test for theta2 reads besides theta2's and the other
+/// lateral decision's E (`Profile::elevation_switch`): theta2 on the Z error where |Z| <= r/2,
+/// on the Z error plus the radial error (signed by Z) up to |Z| = 2r, on the radial error
+/// above, with the half-step band of the same weights.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Theta2Switch {
+    /// The tool point's Z above the shoulder, fine units: `a1 s2 + a2 s23 + a3 s234`.
+    pub z: Vec<Term>,
+    /// Its radius from the base axis, fine units: `a1 c2 + a2 c23 + a3 c234`.
+    pub r: Vec<Term>,
+    /// `r dtheta / 2`: `h1 c2 + h2 c23 + h3 c234` (the half-step band).
+    pub r_band: Vec<Term>,
+    /// `Z dtheta / 2`: `h1 s2 + h2 s23 + h3 s234` (the half-step band).
+    pub z_band: Vec<Term>,
 }
 
 /// The cycle estimate of one iteration (the microprogram is the measurement).
@@ -363,6 +382,18 @@ impl IterationProgram {
         tables: &Tables,
         theta2_lever: Theta2Lever,
         theta2_band: Theta2Band,
+    ) -> IterationProgram {
+        IterationProgram::with_switch(tables, theta2_lever, theta2_band, false)
+    }
+
+    /// [`IterationProgram::new`], with the switched elevation test for theta2 when `switch`
+    /// (its band sums read the H tables, which the half-step band builds; with a constant band
+    /// they are not read).
+    pub fn with_switch(
+        tables: &Tables,
+        theta2_lever: Theta2Lever,
+        theta2_band: Theta2Band,
+        switch: bool,
     ) -> IterationProgram {
         use AngleSource::*;
         use TableId::*;
@@ -491,6 +522,18 @@ impl IterationProgram {
             band_from_lever: false,
             lever: Lever::Minus,
         };
+        let arm = |table: [TableId; 3], cos: bool| {
+            [(table[0], T2), (table[1], T23), (table[2], T234)]
+                .into_iter()
+                .map(|(t, p)| Term::plus(t, p, cos))
+                .collect::<Vec<_>>()
+        };
+        let theta2_switch = switch.then(|| Theta2Switch {
+            z: arm([A1, A2, A3], false),
+            r: arm([A1, A2, A3], true),
+            r_band: arm([H1, H2, H3], true),
+            z_band: arm([H1, H2, H3], false),
+        });
         IterationProgram {
             theta3,
             theta2,
@@ -499,6 +542,7 @@ impl IterationProgram {
             theta4,
             theta5,
             theta6,
+            theta2_switch,
         }
     }
 
