@@ -46,15 +46,17 @@ pub struct Row {
     pub orientation_worst_deg: f64,
     /// Jobs that lost tracking.
     pub lost: usize,
-    /// The model form the accuracy comes from: `fixed` (bit-exact to the microprogram) or
-    /// `float` (a study the machine cannot run as it is).
+    /// The model form the accuracy comes from: `fixed` (the bit-exact golden model: the
+    /// microprogram's step stream where the combination has one) or `float` (a study the
+    /// machine cannot run as it is).
     pub form: String,
-    /// Static worst-case cycles of one iteration of a line segment (none for a float study).
+    /// Static worst-case cycles of one iteration of a line segment (none for a study without
+    /// a microprogram).
     pub static_line_cycles: Option<u64>,
     /// Static worst-case cycles of one iteration, every path (arcs included).
     pub static_all_cycles: Option<u64>,
     /// The highest iteration rate at the clock, from the bound of every path, Hz (NaN for a
-    /// float study).
+    /// study without a microprogram).
     pub max_rate_hz: f64,
     /// Iterations per output unit at that rate and 500 mm/s.
     pub iterations_per_unit_50: f64,
