@@ -145,9 +145,10 @@ impl FixedTracker<'_> {
     /// theta2's switched elevation test (`Profile::elevation_switch`, [`Theta2Switch`]) from
     /// the Z error `ez` (theta2's E): `E = 2 wr sign(r) ez - wz sign(Z) er2`, where `er2` is the
     /// lateral decision theta1 does not take this iteration (twice the radial error, signed by
-    /// s1 or c1 as the comparators give it) and the weights come from [`switch_weights`]; the
-    /// band is twice `wr |r dtheta/2| + wz |Z dtheta/2|` (the half-step band) or the profile's
-    /// constant band. Returns E in Z's fine units (halved) and its error sign. No product: the
+    /// s1 or c1 as the comparators give it) and the weights come from [`switch_weights`] on
+    /// `Z dtheta/2` and `r dtheta/2` (the H tables' sums, in proportion to Z and r); the band is
+    /// twice `wr |r dtheta/2| + wz |Z dtheta/2|` (the half-step band) or the profile's constant
+    /// band. Returns E in Z's fine units (halved) and its error sign. No product: the
     /// weights are 0 or 1 and the signs are comparator outputs.
     fn switched_elevation(
         &self,
@@ -157,7 +158,9 @@ impl FixedTracker<'_> {
         ez: i32,
     ) -> (i32, i8) {
         let sum = |terms: &[super::program::Term]| sum_terms(0, terms, self.tables, c, &self.k);
-        let (z, r) = (sum(&switch.z), sum(&switch.r));
+        // Z dtheta / 2 and r dtheta / 2: the band's sums, and in proportion to Z and r for the
+        // region compares and the signs (no Z or r word of their own).
+        let (z, r) = (sum(&switch.z_band), sum(&switch.r_band));
         let (wz, wr) = switch_weights(z, r);
         let (_, s1neg, c1neg) = comparators(c[0], self.counters.n);
         let (other, flip) = if match_x {
@@ -178,10 +181,10 @@ impl FixedTracker<'_> {
         let band2 = if self.program.theta2.band_from_lever {
             let mut b = 0i32;
             if wr {
-                b = b.wrapping_add(sum(&switch.r_band).wrapping_abs());
+                b = b.wrapping_add(r.wrapping_abs());
             }
             if wz {
-                b = b.wrapping_add(sum(&switch.z_band).wrapping_abs());
+                b = b.wrapping_add(z.wrapping_abs());
             }
             b.wrapping_mul(2)
         } else {

@@ -331,16 +331,14 @@ pub struct IterationProgram {
 /// The sums the switched elevation test for theta2 reads besides theta2's and the other
 /// lateral decision's E (`Profile::elevation_switch`): theta2 on the Z error where |Z| <= r/2,
 /// on the Z error plus the radial error (signed by Z) up to |Z| = 2r, on the radial error
-/// above, with the half-step band of the same weights.
+/// above, with the half-step band of the same weights. The region compares and the signs of Z
+/// and r read the band's sums, which are in proportion to Z and r: the test needs no Z or r
+/// word (with the same worst path errors on three random sets as with them).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Theta2Switch {
-    /// The tool point's Z above the shoulder, fine units: `a1 s2 + a2 s23 + a3 s234`.
-    pub z: Vec<Term>,
-    /// Its radius from the base axis, fine units: `a1 c2 + a2 c23 + a3 c234`.
-    pub r: Vec<Term>,
-    /// `r dtheta / 2`: `h1 c2 + h2 c23 + h3 c234` (the half-step band).
+    /// `r dtheta / 2`: `h1 c2 + h2 c23 + h3 c234` (the half-step band's lever sum).
     pub r_band: Vec<Term>,
-    /// `Z dtheta / 2`: `h1 s2 + h2 s23 + h3 s234` (the half-step band).
+    /// `Z dtheta / 2`: `h1 s2 + h2 s23 + h3 s234`.
     pub z_band: Vec<Term>,
 }
 
@@ -386,9 +384,8 @@ impl IterationProgram {
         IterationProgram::with_switch(tables, theta2_lever, theta2_band, false)
     }
 
-    /// [`IterationProgram::new`], with the switched elevation test for theta2 when `switch`
-    /// (its band sums read the H tables, which the half-step band builds; with a constant band
-    /// they are not read).
+    /// [`IterationProgram::new`], with the switched elevation test for theta2 when `switch` (its
+    /// sums read the H tables).
     pub fn with_switch(
         tables: &Tables,
         theta2_lever: Theta2Lever,
@@ -529,8 +526,6 @@ impl IterationProgram {
                 .collect::<Vec<_>>()
         };
         let theta2_switch = switch.then(|| Theta2Switch {
-            z: arm([A1, A2, A3], false),
-            r: arm([A1, A2, A3], true),
             r_band: arm([H1, H2, H3], true),
             z_band: arm([H1, H2, H3], false),
         });
