@@ -413,33 +413,30 @@ impl IterationProgram {
                 terms: vec![Term::plus(A2, T3, false), Term::plus(A3, T34, false)],
             },
         };
+        // The arm's sums over its three links: `t1 x2 + t2 x23 + t3 x234` for the link tables
+        // `[t1, t2, t3]` (A: the lengths, H: half a step's motion) and x = s or (`cos`) c.
+        let arm = |tables: [TableId; 3], cos: bool| -> Vec<Term> {
+            tables
+                .into_iter()
+                .zip([T2, T23, T234])
+                .map(|(table, p)| Term::plus(table, p, cos))
+                .collect()
+        };
         let theta2 = Decision {
             joint: 1,
             quantity: "Z - Zref",
             start: Start::Minus(Register::Zf),
-            terms: vec![
-                Term::plus(A1, T2, false),
-                Term::plus(A2, T23, false),
-                Term::plus(A3, T234, false),
-            ],
+            terms: arm([A1, A2, A3], false),
             band: BandWord::Z,
             band_from_lever: theta2_band == Theta2Band::HalfStep,
             lever: match (theta2_lever, theta2_band) {
                 (Theta2Lever::Zam, Theta2Band::Constant) => Lever::Sum {
                     name: "ZAM = r = a1 c2 + a2 c23 + a3 c234",
-                    terms: vec![
-                        Term::plus(A1, T2, true),
-                        Term::plus(A2, T23, true),
-                        Term::plus(A3, T234, true),
-                    ],
+                    terms: arm([A1, A2, A3], true),
                 },
                 (_, Theta2Band::HalfStep) => Lever::Sum {
                     name: "ZAM dtheta / 2 = h1 c2 + h2 c23 + h3 c234",
-                    terms: vec![
-                        Term::plus(H1, T2, true),
-                        Term::plus(H2, T23, true),
-                        Term::plus(H3, T234, true),
-                    ],
+                    terms: arm([H1, H2, H3], true),
                 },
                 (Theta2Lever::Constant, _) => Lever::Plus,
             },
@@ -518,12 +515,6 @@ impl IterationProgram {
             band: BandWord::Orientation4,
             band_from_lever: false,
             lever: Lever::Minus,
-        };
-        let arm = |table: [TableId; 3], cos: bool| {
-            [(table[0], T2), (table[1], T23), (table[2], T234)]
-                .into_iter()
-                .map(|(t, p)| Term::plus(t, p, cos))
-                .collect::<Vec<_>>()
         };
         let theta2_switch = switch.then(|| Theta2Switch {
             r_band: arm([H1, H2, H3], true),
