@@ -1483,23 +1483,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// `fast::table_index`: `P + s Q + K + offset`, reduced modulo the turn.
     fn index(&mut self, op: &Op) -> Value {
         let sums = self.pointer(offset_of!(State, sums));
-        let tp = op.tp as usize & 15;
-        let tq = op.tq as usize & 15;
-        // `sums[0]` (ZERO) is 0.
-        let p = if tp == 0 {
-            self.c32(0)
-        } else {
-            self.b
-                .ins()
-                .load(types::I32, fixed(), sums, (tp * 4) as i32)
+        // An index adder operand: `sums[sel]`, where `sums[0]` (ZERO) is 0.
+        let mut operand = |sel: usize| {
+            if sel == 0 {
+                self.c32(0)
+            } else {
+                self.b
+                    .ins()
+                    .load(types::I32, fixed(), sums, (sel * 4) as i32)
+            }
         };
-        let q = if tq == 0 {
-            self.c32(0)
-        } else {
-            self.b
-                .ins()
-                .load(types::I32, fixed(), sums, (tq * 4) as i32)
-        };
+        let p = operand(op.tp as usize & 15);
+        let q = operand(op.tq as usize & 15);
         let q = if op.index_negate != 0 {
             self.b.ins().ineg(q)
         } else {
