@@ -17,12 +17,23 @@
 //! (`Profile::lost_limits`) and branches to `fault_lost`; the iteration loops run it after each
 //! body, where the DDA leaves cycles to spare.
 //!
+//! The switched elevation test for theta2 (`Profile::elevation_switch`, the paper profile): the
+//! body leaves theta2's half-step band sum in Q and its Z error in `EZ` without testing them,
+//! adds `Z dtheta / 2` and the lateral test theta1 does not take after theta6, and its last word
+//! branches on the sign of Z into a generated tail (`switch_tail`): per sign of Z and of the
+//! comparator, the two region compares and the region's band tests, each path strobing and
+//! returning ([`SWITCH_TAIL_CYCLES`] words on the longest). No word is spent on a sign: each
+//! block has its own add and subtract. The golden model is
+//! `robot::track::FixedTracker`'s switched elevation and `robot::track::switch_weights`.
+//!
 //! The output is committed under `microcode/generated/`; `interp codegen` rewrites it and a test
 //! fails when it is stale.
 
 use robot::profile::Profile;
 use robot::track::Interpolator;
-use robot::track::program::{Decision, IterationProgram, Lever, Start, Term};
+use robot::track::program::{
+    Decision, IterationProgram, Lever, SWITCH_TAIL_CYCLES, Start, Term, Theta2Switch,
+};
 use std::fmt::Write as _;
 
 /// Cycles from the word that starts a lookup to the word that reads it: the latency of the
@@ -53,9 +64,9 @@ pub enum CodegenError {
         joint: usize,
     },
     /// A rule the microprogram does not implement (the fixed-point model's switched elevation
-    /// test for theta2).
+    /// test for theta2 with a constant theta2 band).
     #[error(
-        "profile {profile}: the switched elevation test for theta2 (elevation_switch) is in the models only, not in the microprogram"
+        "profile {profile}: the switched elevation test for theta2 (elevation_switch) runs in the microprogram with theta2_band = \"half-step\" only; with a constant band it is in the models only"
     )]
     ModelOnly {
         /// The profile's name.
@@ -156,7 +167,7 @@ fn decision_ops(
         Lever::Minus => " lev=NEG".to_string(),
     };
     if d.band_from_lever {
-        return half_step_ops(d, keep, ops);
+        return half_step_ops(d, keep, true, ops);
     }
     let n = d.terms.len();
     for (i, t) in d.terms.iter().enumerate() {
@@ -217,7 +228,12 @@ fn decision_ops(
 /// A decision whose band is its lever sum (theta2's half-step band): the lever terms first,
 /// summed in the Am2901's Q register (the last one latches the lever sign), then E (its last
 /// term written to the kept register, or ACC), then `E - Q > 0 ?` and `E + Q < 0 ?`.
-fn half_step_ops(d: &Decision, keep: Option<&str>, ops: &mut Vec<Op>) -> Result<(), CodegenError> {
+fn half_step_ops(
+    d: &Decision,
+    keep: Option<&str>,
+    tests: bool,
+    ops: &mut Vec<Op>,
+) -> Result<(), CodegenError> {
     let j = d.joint + 1;
     let stj = format!("stj=J{j}");
     let Lever::Sum { name, terms } = &d.lever else {
@@ -232,7 +248,7 @@ fn half_step_ops(d: &Decision, keep: Option<&str>, ops: &mut Vec<Op>) -> Result<
         if t.subtract {
             return Err(CodegenError::HalfStep { joint: j });
         }
-        if i + 1 == terms.len() {
+        if i + 1 == terms.len() && tests {
             write!(fields, " {stj} lev=FSIGN").unwrap();
         }
         ops.push(Op {
@@ -254,6 +270,10 @@ fn half_step_ops(d: &Decision, keep: Option<&str>, ops: &mut Vec<Op>) -> Result<
             term: Some(*t),
             comment: format!("theta{j} E: {t}"),
         });
+    }
+    if !tests {
+        // The switched elevation test's tail reads Q and E (`switch_tail`).
+        return Ok(());
     }
     ops.push(Op {
         fields: format!("src=AQ a={e} alu=SUBS cin=ONE dst=NOP {stj} stm=EHI"),
@@ -284,7 +304,10 @@ fn kept_register(joint: usize, profile: &Profile) -> Option<&'static str> {
 /// each test's branch rides on the next word.
 fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, CodegenError> {
     let (lz, ll) = profile.lost_limits();
+    let switch = program.theta2_switch.is_some();
     let mut words: Vec<(String, String)> = Vec::new();
+    // A check's `E < -limit` branch rides on the next word.
+    let mut pending = false;
     for d in program.decisions(true) {
         let (Some(r), limit) = (
             kept_register(d.joint, profile),
@@ -292,20 +315,33 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
         ) else {
             continue;
         };
-        // The kept value is E less the constant band, or E itself with a half-step band.
-        let band = if d.band_from_lever {
+        let j = d.joint + 1;
+        // With the switched elevation test, theta1's E waits in the scratchpad (the test's tail
+        // borrows EL): one word brings it back.
+        let restore = switch && d.joint == 0;
+        if restore {
+            let mut w = format!("dsrc=SCR imm=S_EL src=DZ alu=ADD b={r} dst=RAMF");
+            if pending {
+                w.push_str(" seq=CJP cc=LT ba=fault_lost");
+                pending = false;
+            }
+            words.push((w, format!("theta{j}: {r} = E (S_EL)")));
+        }
+        // The kept value is E less the constant band, or E itself with a half-step band (or
+        // from the scratchpad).
+        let band = if d.band_from_lever || restore {
             0
         } else {
             profile.dead_band.lsb(d.band, profile)
         };
-        let j = d.joint + 1;
         let hi = immediate(limit - band, d.joint)?;
         let lo = immediate(limit + band, d.joint)?;
         let mut first = format!("{hi} src=DA alu=SUBR cin=ONE a={r} dst=NOP sl=LOAD");
-        if !words.is_empty() {
+        if pending {
             // The previous check's `E < -limit` branch (each check's is on the next word).
             first.push_str(" seq=CJP cc=LT ba=fault_lost");
         }
+        pending = true;
         words.push((first, format!("theta{j}: E - {limit} > 0 ?")));
         words.push((
             format!(
@@ -348,18 +384,221 @@ fn lost_checks(program: &IterationProgram, profile: &Profile) -> Result<String, 
     Ok(out)
 }
 
-/// The ALU words of one body, in order, each with the term whose lookup it needs.
+/// The ALU words of one body, in order, each with the term whose lookup it needs. With the
+/// switched elevation test, theta2 leaves its half-step band sum in Q and its E in `EZ`, theta1
+/// keeps its E in the scratchpad (`S_EL`, the tail borrows `EL`), and the body ends with the
+/// test's two sums (`switch_sums`); `label` names the body, whose tail the last word enters.
 fn body_ops(
     program: &IterationProgram,
     profile: &Profile,
     match_x: bool,
+    label: &str,
 ) -> Result<Vec<Op>, CodegenError> {
     let mut ops = Vec::new();
+    let switch = program.theta2_switch.as_ref();
     for d in program.decisions(match_x) {
         let band = profile.dead_band.lsb(d.band, profile);
-        decision_ops(d, band, kept_register(d.joint, profile), &mut ops)?;
+        match (switch, d.joint) {
+            (Some(_), 1) => half_step_ops(d, Some("EZ"), false, &mut ops)?,
+            (Some(_), 0) => {
+                let first = ops.len();
+                decision_ops(d, band, None, &mut ops)?;
+                if kept_register(0, profile).is_some() {
+                    // The last E term's word: Y = E, into the scratchpad for `lost_checks`.
+                    let last = (first..ops.len())
+                        .rev()
+                        .find(|&i| ops[i].term.is_some())
+                        .expect("theta1 has terms");
+                    ops[last].fields.push_str(" ydst=SCR imm=S_EL");
+                    ops[last]
+                        .comment
+                        .push_str("; S_EL = E, for the lost-tracking check");
+                }
+            }
+            _ => decision_ops(d, band, kept_register(d.joint, profile), &mut ops)?,
+        }
+    }
+    if let Some(switch) = switch {
+        switch_sums(program, switch, match_x, label, &mut ops)?;
     }
     Ok(ops)
+}
+
+/// The switched elevation test's sums, after theta6: `Z dtheta / 2` (its last word writes it
+/// to the scratchpad `S_ZS` and twice it to `EL`, and latches its sign), then the lateral
+/// decision theta1 does not take (halved into ACC by an arithmetic down shift: the radial
+/// error), whose word branches on the sign of Z to the tail (`switch_tail`).
+fn switch_sums(
+    program: &IterationProgram,
+    switch: &Theta2Switch,
+    match_x: bool,
+    label: &str,
+    ops: &mut Vec<Op>,
+) -> Result<(), CodegenError> {
+    let theta2 = &program.theta2;
+    if !theta2.band_from_lever
+        || !matches!(&theta2.lever, Lever::Sum { terms, .. } if *terms == switch.r_band)
+    {
+        return Err(CodegenError::HalfStep { joint: 2 });
+    }
+    let n = switch.z_band.len();
+    for (i, t) in switch.z_band.iter().enumerate() {
+        let mut fields = term_fields((i == 0).then_some(Start::Zero), t, 1)?;
+        let mut comment = format!("theta2 switch Z dtheta / 2: {t}");
+        if i + 1 == n {
+            fields = fields.replace("b=ACC dst=RAMF", "b=EL dst=RAMU");
+            fields.push_str(" ydst=SCR imm=S_ZS sl=LOAD");
+            comment.push_str("; S_ZS = Zs, EL = 2 Zs, N = sign(Zs)");
+        }
+        ops.push(Op {
+            fields,
+            term: Some(*t),
+            comment,
+        });
+    }
+    let other = if match_x {
+        &program.theta1_y
+    } else {
+        &program.theta1_x
+    };
+    let m = other.terms.len();
+    for (i, t) in other.terms.iter().enumerate() {
+        let mut fields = term_fields((i == 0).then_some(other.start), t, 0)?;
+        let mut comment = format!("theta2 switch radial error ({}): {t}", other.quantity);
+        if i + 1 == m {
+            fields = fields.replace("dst=RAMF", "dst=RAMD shift=ARITH");
+            write!(fields, " seq=CJP cc=N ba={label}_zn").unwrap();
+            comment.push_str("; ACC = E / 2; Zs < 0: the tail for negative Z");
+        }
+        ops.push(Op {
+            fields,
+            term: Some(*t),
+            comment,
+        });
+    }
+    Ok(())
+}
+
+/// The switched elevation test's tail, after the body's last word: per sign of Z (the body's
+/// branch) and of the comparator `f` (s1 or c1, this tail's first branch), the two region
+/// compares and the region's band tests, each path strobing the six steps and returning. On
+/// entry: Q = r dtheta / 2, `EZ` = the Z error, ACC = the radial error (halved, unsigned by
+/// `f`), `EL` = 2 Zs, `S_ZS` = Zs. The signs of Z and f pick add or subtract (`g = sign(Z) f`);
+/// Q is doubled for the second compare by a rotate and rotated back. The golden model is
+/// `FixedTracker::switched_elevation` and `robot::track::switch_weights`.
+fn switch_tail(label: &str, match_x: bool) -> String {
+    let flip = if match_x { "S1NEG" } else { "C1NEG" };
+    // (label, word, comment), in order.
+    let mut lines: Vec<(Option<String>, String, String)> = Vec::new();
+    for zneg in [false, true] {
+        let z = if zneg { "zn" } else { "zp" };
+        let (alu, what, sign) = if zneg {
+            ("alu=ADD", "2 Zs + r < 0 ?", "< 0")
+        } else {
+            ("alu=SUBS cin=ONE", "2 Zs - r > 0 ?", ">= 0")
+        };
+        lines.push((
+            Some(format!("{label}_{z}")),
+            format!(
+                "src=AQ a=EL {alu} dst=RAMQU b=EL shift=ROT sl=LOAD seq=CJP cc={flip} ba={label}_{z}f"
+            ),
+            format!(
+                "theta2 switch, Z {sign}: {what} (|Z| > r / 2: Z weighs); Q = 2 r; f < 0: {flip}"
+            ),
+        ));
+        for f in [false, true] {
+            let blk = format!("{label}_{z}{}", if f { "f" } else { "" });
+            // g < 0: the radial error counts against Z's sign.
+            let g_neg = zneg != f;
+            for (i, (fields, comment)) in switch_block(&blk, zneg, g_neg).into_iter().enumerate() {
+                let l = match i {
+                    0 if f => Some(blk.clone()),
+                    5 => Some(format!("{blk}_wr")),
+                    7 => Some(format!("{blk}_wz")),
+                    _ => None,
+                };
+                lines.push((l, fields, comment));
+            }
+        }
+    }
+    let mut out = String::new();
+    for (l, fields, comment) in lines {
+        if let Some(l) = l {
+            writeln!(out, "{l}:").unwrap();
+        }
+        writeln!(out, "    {fields:<100} ; {comment}").unwrap();
+    }
+    out
+}
+
+/// One block of the tail (`switch_tail`) for a sign of Z and of `g`: the second compare, the
+/// band of both terms, then the three regions' band tests (both, `_wr`: the Z error alone,
+/// `_wz`: the radial error alone). Nine words, as (fields, comment).
+fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(String, String)> {
+    let zs = "dsrc=SCR imm=S_ZS";
+    let j2 = "dst=NOP stj=J2";
+    let strobe = "stb=STEP seq=CRTN";
+    // |Zs| added or subtracted, as `D op A` or `D op Q`: (add, subtract-from-the-register).
+    let (plus_abs, minus_abs) = if zneg {
+        ("alu=SUBR cin=ONE", "alu=ADD")
+    } else {
+        ("alu=ADD", "alu=SUBR cin=ONE")
+    };
+    // The second compare's ALU (|Zs| - 2 r, or its negation); the branches on the first
+    // compare's flags (Z does not weigh) and on the second's (r does not weigh).
+    let (c2, not_wz, not_wr) = if zneg {
+        ("alu=ADD", "cc=LT pol=FALSE", "cc=LT")
+    } else {
+        ("alu=SUBS cin=ONE", "cc=LE", "cc=LE pol=FALSE")
+    };
+    let radial = if g_neg { "alu=ADD" } else { "alu=SUBS cin=ONE" };
+    let lever = if g_neg { "POS" } else { "NEG" };
+    vec![
+        (
+            format!(
+                "{zs} src=DQ {c2} dst=RAMQD b=EL shift=ROT sl=LOAD seq=CJP {not_wz} ba={blk}_wr"
+            ),
+            "|Zs| - 2 r <= 0 ? (r weighs); Q = r; |Z| <= r / 2: the Z error alone".to_string(),
+        ),
+        (
+            format!("{zs} src=DQ {plus_abs} dst=QREG seq=CJP {not_wr} ba={blk}_wz"),
+            "Q = r + |Zs|, the band of both; |Z| > 2 r: the radial error alone".to_string(),
+        ),
+        (
+            format!("src=AB a=EZ b=ACC {radial} dst=RAMF"),
+            format!(
+                "ACC = Z error {} radial error",
+                if g_neg { "+" } else { "-" }
+            ),
+        ),
+        (
+            format!("src=AQ a=ACC alu=SUBS cin=ONE {j2} stm=EHI lev=POS"),
+            "E - Q > 0 ?".to_string(),
+        ),
+        (
+            format!("src=AQ a=ACC alu=ADD {j2} stm=ELO {strobe}"),
+            "E + Q < 0 ?; strobe the six steps, return".to_string(),
+        ),
+        (
+            format!("src=AQ a=EZ alu=SUBS cin=ONE {j2} stm=EHI lev=POS"),
+            "the Z error: E - r > 0 ?".to_string(),
+        ),
+        (
+            format!("src=AQ a=EZ alu=ADD {j2} stm=ELO {strobe}"),
+            "E + r < 0 ?; strobe the six steps, return".to_string(),
+        ),
+        (
+            format!("{zs} src=DA a=ACC {minus_abs} {j2} stm=EHI lev={lever}"),
+            format!(
+                "the radial error: E - |Zs| > 0 ? (lever {})",
+                if g_neg { "+1" } else { "-1" }
+            ),
+        ),
+        (
+            format!("{zs} src=DA a=ACC {plus_abs} {j2} stm=ELO {strobe}"),
+            "E + |Zs| < 0 ?; strobe the six steps, return".to_string(),
+        ),
+    ]
 }
 
 /// Words of the caller (`track_call`: the tick wait and the JSRP) that start the body's first
@@ -369,7 +608,14 @@ pub const CALLER_WORDS: usize = 2;
 /// One body (`track_x` or `track_y`): the words, scheduled. Global word `g` of the iteration
 /// (the caller's two words are 0 and 1) adds the term looked up in word `g - latency` and starts
 /// the lookup of the term added in word `g + latency`.
-fn body(label: &str, ops: &[Op], out: &mut String) -> Result<usize, CodegenError> {
+/// With a `tail` (the switched elevation test's), the last word branches into it and the tail
+/// strobes; the tail's text follows the body.
+fn body(
+    label: &str,
+    ops: &[Op],
+    tail: Option<&str>,
+    out: &mut String,
+) -> Result<usize, CodegenError> {
     let latency = table_latency();
     let total = ops.len() + latency;
     let words = total - CALLER_WORDS.min(latency);
@@ -396,7 +642,7 @@ fn body(label: &str, ops: &[Op], out: &mut String) -> Result<usize, CodegenError
             }
             fields.push("seq=CJP cc=LIMIT ba=fault_limit".to_string());
         }
-        if b + 1 == words {
+        if b + 1 == words && tail.is_none() {
             fields.push("stb=STEP seq=CRTN".to_string());
             comment.push("strobe the six steps, return".to_string());
         }
@@ -406,6 +652,9 @@ fn body(label: &str, ops: &[Op], out: &mut String) -> Result<usize, CodegenError
             fields.join(" ")
         };
         writeln!(out, "    {text:<100} ; {}", comment.join("; ")).unwrap();
+    }
+    if let Some(tail) = tail {
+        out.push_str(tail);
     }
     Ok(words)
 }
@@ -449,7 +698,7 @@ fn track_call(x: &[Op], y: &[Op]) -> Result<String, CodegenError> {
 /// included before the program that uses it).
 pub fn generate(model: &Interpolator) -> Result<[(String, String); 2], CodegenError> {
     let profile = &model.profile;
-    if model.program.theta2_switch.is_some() {
+    if model.program.theta2_switch.is_some() && !model.program.theta2.band_from_lever {
         return Err(CodegenError::ModelOnly {
             profile: profile.name.clone(),
         });
@@ -464,8 +713,8 @@ pub fn generate(model: &Interpolator) -> Result<[(String, String); 2], CodegenEr
     checks.push_str(&lost_checks(&model.program, profile)?);
     checks.push('\n');
     checks.push_str(&track_call(
-        &body_ops(&model.program, profile, true)?,
-        &body_ops(&model.program, profile, false)?,
+        &body_ops(&model.program, profile, true, "track_x")?,
+        &body_ops(&model.program, profile, false, "track_y")?,
     )?);
     Ok([
         (generated_path(profile), bodies(model)?),
@@ -510,13 +759,42 @@ fn bodies(model: &Interpolator) -> Result<String, CodegenError> {
     writeln!(out).unwrap();
     let mut x = String::new();
     let mut y = String::new();
-    let nx = body("track_x", &body_ops(program, profile, true)?, &mut x)?;
-    let ny = body("track_y", &body_ops(program, profile, false)?, &mut y)?;
-    writeln!(
-        out,
-        "; track_x: {nx} words, track_y: {ny} words (one cycle each)."
-    )
-    .unwrap();
+    let tail = |label: &str, match_x: bool| {
+        program
+            .theta2_switch
+            .as_ref()
+            .map(|_| switch_tail(label, match_x))
+    };
+    let nx = body(
+        "track_x",
+        &body_ops(program, profile, true, "track_x")?,
+        tail("track_x", true).as_deref(),
+        &mut x,
+    )?;
+    let ny = body(
+        "track_y",
+        &body_ops(program, profile, false, "track_y")?,
+        tail("track_y", false).as_deref(),
+        &mut y,
+    )?;
+    if program.theta2_switch.is_some() {
+        writeln!(
+            out,
+            "; track_x: {nx} words, track_y: {ny} words, then the switched elevation test's tail:"
+        )
+        .unwrap();
+        writeln!(
+            out,
+            "; {SWITCH_TAIL_CYCLES} more words on its longest path (Z and the radial error both weigh)."
+        )
+        .unwrap();
+    } else {
+        writeln!(
+            out,
+            "; track_x: {nx} words, track_y: {ny} words (one cycle each)."
+        )
+        .unwrap();
+    }
     writeln!(out).unwrap();
     out.push_str(&x);
     out.push('\n');

@@ -85,8 +85,14 @@ pub fn combinations() -> Vec<(String, Profile)> {
     }));
     out.push(with(
         &paper,
-        "paper, constant theta2 lever and band",
+        "paper, the Z test for theta2 (no switched elevation test)",
+        &|p| p.elevation_switch = false,
+    ));
+    out.push(with(
+        &paper,
+        "paper, Z test, constant theta2 lever and band",
         &|p| {
+            p.elevation_switch = false;
             p.theta2_lever = Theta2Lever::Constant;
             p.theta2_band = Theta2Band::Constant;
         },
@@ -98,23 +104,27 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &paper,
-        "paper, constant theta2 band (0.04 mm)",
-        &|p| p.theta2_band = Theta2Band::Constant,
+        "paper, Z test, constant theta2 band (0.04 mm)",
+        &|p| {
+            p.elevation_switch = false;
+            p.theta2_band = Theta2Band::Constant;
+        },
     ));
     out.push(with(
         &paper,
-        "paper + azimuth/elevation rules (float study: needs a multiplier)",
-        &|p| p.azimuth_elevation = true,
+        "paper, Z test + azimuth/elevation rules (float study: needs a multiplier)",
+        &|p| {
+            p.elevation_switch = false;
+            p.azimuth_elevation = true;
+        },
     ));
     out.push(with(
         &paper,
-        "paper + elevation rule for theta2 only (float study: needs a multiplier)",
-        &|p| p.elevation = true,
-    ));
-    out.push(with(
-        &paper,
-        "paper + switched elevation test for theta2 (fixed-point model, no microcode: no product, 17 to 19 more cycles)",
-        &|p| p.elevation_switch = true,
+        "paper, Z test + elevation rule for theta2 only (float study: needs a multiplier)",
+        &|p| {
+            p.elevation_switch = false;
+            p.elevation = true;
+        },
     ));
     out.push(with(&precision, "precision (chosen)", &|_| {}));
     out.push(with(&precision, "precision, no dead band", &|p| {
@@ -155,7 +165,7 @@ pub fn combinations() -> Vec<(String, Profile)> {
     ));
     out.push(with(
         &precision,
-        "precision + switched elevation test for theta2 (fixed-point model, no microcode: no product, 17 to 19 more cycles)",
+        "precision + switched elevation test for theta2 (over the 50-cycle budget)",
         &|p| p.elevation_switch = true,
     ));
     out
@@ -289,7 +299,7 @@ pub fn evaluate(
     for (name, profile) in combinations() {
         let model = Interpolator::new(Geometry::PAPER, &profile).map_err(|e| e.to_string())?;
         // A model study has no microprogram: the multiplier's studies (float only) and the
-        // switched elevation test (fixed point, its microcode not written).
+        // switched elevation test with a constant theta2 band (fixed point).
         let (form, line, all) = if profile.float_only() {
             (Form::Float, None, None)
         } else if profile.model_only() {

@@ -173,14 +173,15 @@ pub struct Profile {
     /// (the elevation direction's components), so also a multiplier.
     #[serde(default)]
     pub elevation: bool,
-    /// A study, in the models only: theta2 on a product-free stand-in for the elevation error
-    /// (`track::elevation_weights`, `track::switch_weights`): the Z error where |Z| <= r / 2,
-    /// the radial error signed by Z where |Z| > 2 r, their sum between, with the band of half a
-    /// step's motion along that direction (`r dtheta / 2`, `|Z| dtheta / 2` or both). The
-    /// radial error is the lateral coordinate theta1 does not test, over the sign of s1 or c1
-    /// (the comparators). The machine could run it (no multiplier) and the fixed-point model
-    /// does (`track::program::Theta2Switch`), but its microcode is not written
-    /// (`microcode/README.md`): the code generator refuses it.
+    /// theta2 on a product-free stand-in for the elevation error (`track::elevation_weights`,
+    /// `track::switch_weights`): the Z error where |Z| <= r / 2, the radial error signed by Z
+    /// where |Z| > 2 r, their sum between, with the band of half a step's motion along that
+    /// direction (`r dtheta / 2`, `|Z| dtheta / 2` or both). The radial error is the lateral
+    /// coordinate theta1 does not test, over the sign of s1 or c1 (the comparators). No
+    /// multiplier: the signs pick add or subtract, the regions two compares
+    /// (`track::program::Theta2Switch`; the microprogram's tail, `microcode/README.md`). The
+    /// microprogram runs it with the half-step band (`theta2_band = "half-step"`); with a
+    /// constant band it is a study of the models only.
     #[serde(default)]
     pub elevation_switch: bool,
     /// Iterations per DDA period: 1 runs the ramp, the feed-rate accumulator and a whole DDA
@@ -235,9 +236,11 @@ impl Profile {
     /// The paper's machine: 0.1 mm unit, 60,000 counts per turn (0.006°), 50,000 iterations/s
     /// (100 cycles at 5 MHz, 10 iterations per 0.1 mm at 500 mm/s), theta1 chosen per iteration,
     /// a quarter-unit DDA reference (0.025 mm), a 0.04 mm dead band on the lateral test (about
-    /// half the tip motion of one joint step: it stops the joints' ±1 limit cycle) and on theta2
-    /// the half-step band (theta2 steps only when that reduces the Z error; free beside the ZAM
-    /// lever: `interp design` measures the choice). The quarter-unit DDA clocks at most once an
+    /// half the tip motion of one joint step: it stops the joints' ±1 limit cycle), on theta2
+    /// the half-step band (theta2 steps only when that reduces its error; free beside the ZAM
+    /// lever: `interp design` measures the choice) and the switched elevation test (the Z error
+    /// near the shoulder's height, the radial error high above or far below it: 14 more cycles,
+    /// 97 of 100, and issue 7's 0.15 mm met). The quarter-unit DDA clocks at most once an
     /// iteration, which caps the feed at 1,250 mm/s or more on a line and at 625 to 1,250 mm/s on
     /// an arc, depending on the segment (`robot::dda`).
     pub fn paper() -> Profile {
@@ -259,7 +262,7 @@ impl Profile {
             theta2_band: Theta2Band::HalfStep,
             azimuth_elevation: false,
             elevation: false,
-            elevation_switch: false,
+            elevation_switch: true,
             dda_phases: 1,
             settle_iterations: 2_000,
             lost_error_mm: default_lost_error_mm(),
@@ -314,9 +317,9 @@ impl Profile {
     }
 
     /// The profile asks for a rule the fixed-point model has and the microprogram does not
-    /// (`elevation_switch`): it runs in the models only.
+    /// (the switched elevation test with a constant theta2 band): it runs in the models only.
     pub fn model_only(&self) -> bool {
-        self.float_only() || self.elevation_switch
+        self.float_only() || (self.elevation_switch && self.theta2_band != Theta2Band::HalfStep)
     }
 
     /// A profile from TOML: the built-in profile named by `base` (default `paper`) with the

@@ -38,7 +38,12 @@ impl Bench {
     fn new(profile: Profile) -> Bench {
         let geometry = Geometry::PAPER;
         let tables = Tables::build(&geometry, &profile).unwrap();
-        let program = IterationProgram::new(&tables, profile.theta2_lever, profile.theta2_band);
+        let program = IterationProgram::with_switch(
+            &tables,
+            profile.theta2_lever,
+            profile.theta2_band,
+            profile.elevation_switch,
+        );
         Bench {
             geometry,
             profile,
@@ -242,8 +247,15 @@ fn a_displaced_reference_pulls_the_right_joint_the_right_way() {
             let target = bench.geometry.forward(&q);
             let p = target.position;
             let (s1, c1) = q[0].sin_cos();
-            // Directions: up (theta2), out from the shoulder (theta3), around the base (theta1).
-            let up = Vector3::z();
+            // Directions: up (theta2; with the switched elevation test, the way a theta2 step
+            // moves the point, (-Z c1, -Z s1, r) / |(Z, r)|), out from the shoulder (theta3),
+            // around the base (theta1).
+            let up = if bench.profile.elevation_switch {
+                let r = g.radial(&q);
+                Vector3::new(-p.z * c1, -p.z * s1, r) / r.hypot(p.z)
+            } else {
+                Vector3::z()
+            };
             let out = p.normalize();
             let around = Vector3::new(-s1, c1, 0.0);
             let jac = g.jacobian_position(&q);
@@ -251,7 +263,7 @@ fn a_displaced_reference_pulls_the_right_joint_the_right_way() {
             let reach_rate = -g.a1 * g.arm_lever(&q) / p.norm();
             for delta in [0.5, -0.5] {
                 for (joint, direction, rate) in [
-                    (1usize, up, jac[(2, 1)]),
+                    (1usize, up, jac.column(1).dot(&up)),
                     (2, out, reach_rate),
                     (0, around, jac.column(0).dot(&around)),
                 ] {
@@ -347,9 +359,20 @@ fn the_iteration_fits_the_cycle_budget() {
             bench.profile.name
         );
     }
-    // The paper's program with the ZAM lever: 29 table terms (position 17, orientation 12).
+    // The paper's program with the ZAM lever: 29 table terms (position 17, orientation 12),
+    // and 9 more for the switched elevation test (Z dtheta / 2 and the other lateral sum), whose
+    // tail takes 6 cycles where the Z test's band took 2.
     let bench = Bench::new(Profile::paper());
-    assert_eq!(bench.program.cycles(&bench.profile).lookups, 29);
+    let c = bench.program.cycles(&bench.profile);
+    assert_eq!((c.lookups, c.switch_tail), (38, 6));
+    let mut z = Profile::paper();
+    z.elevation_switch = false;
+    let z = Bench::new(z);
+    let cz = z.program.cycles(&z.profile);
+    assert_eq!(
+        (cz.lookups, cz.switch_tail, cz.dead_band),
+        (29, 0, c.dead_band + 2)
+    );
     // The host's band words are the program's.
     for match_x in [true, false] {
         for d in bench.program.decisions(match_x) {
@@ -423,7 +446,7 @@ fn the_azimuth_elevation_and_elevation_studies_run_in_float_only() {
 }
 
 #[test]
-fn the_switched_elevation_study_follows_the_arm_near_vertical_without_a_product() {
+fn the_switched_elevation_test_follows_the_arm_near_vertical_without_a_product() {
     // rnd-s1985-high-5 (the arm nearly vertical, the tool point high above the shoulder) is the
     // random set's worst job for the Z test: a theta2 step moves the point mostly radially,
     // which the Z test barely sees. The switched test takes the radial error there.
@@ -447,13 +470,18 @@ fn the_switched_elevation_study_follows_the_arm_near_vertical_without_a_product(
             .report
             .path_error_max_mm
     };
-    let mut switched = Profile::paper();
-    switched.elevation_switch = true;
-    // In both models (no product), not in the microprogram.
-    assert!(!switched.float_only() && switched.model_only());
+    // The paper profile takes the switched test (no product: in both models and the
+    // microprogram); with a constant theta2 band it is a study of the models only.
+    let switched = Profile::paper();
+    assert!(switched.elevation_switch && !switched.model_only());
+    let mut z = switched.clone();
+    z.elevation_switch = false;
+    let mut constant = switched.clone();
+    constant.theta2_band = robot::profile::Theta2Band::Constant;
+    assert!(!constant.float_only() && constant.model_only());
     use robot::track::Form::{Fixed, Float};
     for form in [Float, Fixed] {
-        let (z_test, switch) = (worst(&Profile::paper(), form), worst(&switched, form));
+        let (z_test, switch) = (worst(&z, form), worst(&switched, form));
         assert!(z_test > 0.18, "the Z test, {form:?}: {z_test} mm");
         assert!(switch < 0.15, "the switched test, {form:?}: {switch} mm");
     }
@@ -466,7 +494,9 @@ fn the_fixed_point_switched_elevation_weights_are_the_float_ones() {
     for z in [
         -900, -801, -800, -401, -400, -201, -200, 0, 199, 200, 201, 800, 801, 5000,
     ] {
-        for r in [-400, 0, 1, 400, 401] {
+        // r >= 0: the working range keeps r >= 200 mm (the microprogram's compares take r's
+        // sign as positive).
+        for r in [0, 1, 400, 401] {
             let (zf, rf) = (f64::from(z), f64::from(r));
             assert_eq!(
                 b(switch_weights(z, r)),
@@ -475,7 +505,8 @@ fn the_fixed_point_switched_elevation_weights_are_the_float_ones() {
             );
         }
     }
-    assert_eq!(switch_weights(i32::MIN, i32::MAX), (true, true));
+    // The machine's words wrap: 2 Zs is the Zs word shifted up.
+    assert_eq!(switch_weights(i32::MIN, i32::MAX), (false, true));
 }
 
 #[test]

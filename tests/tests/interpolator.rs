@@ -556,25 +556,134 @@ fn meets_the_paper_goal(p: &Profile, count: usize) {
 }
 
 #[test]
-fn the_paper_profile_meets_its_goal_on_the_fixed_seed_random_set() {
+fn the_paper_profile_meets_its_goal_on_the_design_reports_random_set() {
     // Issue #7's goal for the paper profile: at most 0.15 mm on the default suite and on the
-    // fixed-seed random set of the main job (20 reachable jobs), at 50 and 100 cm/s, in fixed
-    // point (the microprogram's step stream equals the model's: the main job and the tests
-    // above check that). At 100 cm/s only the jobs the checks and the DDA accept run.
-    meets_the_paper_goal(&Profile::paper(), 20);
+    // design report's fixed-seed random set (40 reachable jobs, the main job's 20 among them),
+    // at 50 and 100 cm/s, in fixed point (the microprogram's step stream equals the model's:
+    // the main job and the tests above check that). At 100 cm/s only the jobs the checks and
+    // the DDA accept run. The set holds the job the Z test misses (0.2066 mm at 50 cm/s); the
+    // paper profile's switched elevation test meets the goal on all of it.
+    let paper = Profile::paper();
+    assert!(paper.elevation_switch);
+    meets_the_paper_goal(&paper, 40);
+    // With a constant theta2 band the switched test is a study of the models only: the code
+    // generator refuses it with a clear error.
+    let mut constant = paper.clone();
+    constant.theta2_band = robot::profile::Theta2Band::Constant;
+    assert!(matches!(
+        interp::codegen::generate(&model(&constant)),
+        Err(interp::codegen::CodegenError::ModelOnly { .. })
+    ));
+}
+
+/// Counts how often execution enters each marked address (the fast loop stamps marks without
+/// leaving its fast path, so the run stays fast).
+struct Entries {
+    marks: Vec<u16>,
+    counts: std::collections::BTreeMap<u16, u64>,
+}
+
+impl emu::Observer for Entries {
+    fn interest(&self, _cycle: u64) -> emu::Interest {
+        emu::Interest::Idle { until: u64::MAX }
+    }
+
+    fn cycle(&mut self, _info: &emu::CycleInfo, _machine: &emu::Machine) -> emu::Flow {
+        emu::Flow::Continue
+    }
+
+    fn marks(&self) -> &[u16] {
+        &self.marks
+    }
+
+    fn mark(&mut self, event: &emu::MarkEvent) {
+        if event.kind == emu::MarkKind::Enter {
+            *self.counts.entry(event.address).or_default() += 1;
+        }
+    }
+}
+
+/// The first word of each path's own words in the switched elevation test's tail
+/// (`interp::codegen::switch_tail`): per body, sign of Z and comparator sign, the Z error alone
+/// (`_wr`), the radial error alone (`_wz`) and both (the block's third word).
+fn tail_leaves(program: &Microprogram) -> Vec<(String, u16)> {
+    let at = |l: &str| program.label(l).expect("tail label") as u16;
+    let mut out = Vec::new();
+    for body in ["track_x", "track_y"] {
+        for z in ["zp", "zn"] {
+            for f in ["", "f"] {
+                let block = format!("{body}_{z}{f}");
+                let start = if f.is_empty() {
+                    at(&block) + 1
+                } else {
+                    at(&block)
+                };
+                out.push((format!("{block} both"), start + 2));
+                out.push((format!("{block}_wr"), at(&format!("{block}_wr"))));
+                out.push((format!("{block}_wz"), at(&format!("{block}_wz"))));
+            }
+        }
+    }
+    out
 }
 
 #[test]
-fn the_switched_elevation_test_meets_the_paper_goal_on_the_design_reports_set() {
-    // The design report's set of 40 random jobs holds the one the paper profile's Z test misses
-    // (0.2066 mm at 50 cm/s, `interp design --random 40`); the switched elevation test for
-    // theta2 meets 0.15 mm on all of it in the fixed-point model (it has no microprogram yet:
-    // the code generator refuses it).
-    let mut p = Profile::paper();
-    p.elevation_switch = true;
-    assert!(matches!(
-        interp::codegen::generate(&model(&p)),
-        Err(interp::codegen::CodegenError::ModelOnly { .. })
-    ));
-    meets_the_paper_goal(&p, 40);
+fn the_switched_elevation_tail_takes_every_path_as_the_model_does() {
+    // The paper profile's switched elevation test branches into 24 paths (two bodies, the signs
+    // of Z and of the comparator, three regions). These random reachable jobs (seed and name in
+    // `interp::design::random_set(40, seed, ..)`, picked from 39 seeds' 1,560 jobs, on all of
+    // which the machine equals the model) take every one; the machine must equal the golden
+    // model step for step on each, and every path must be taken.
+    const JOBS: [(u64, &str); 18] = [
+        (3, "rnd-s3-low-5"),
+        (4, "rnd-s4-low-0"),
+        (7, "rnd-s7-middle-1"),
+        (8, "rnd-s8-high-3"),
+        (8, "rnd-s8-low-5"),
+        (10, "rnd-s10-high-5"),
+        (11, "rnd-s11-xcross-5"),
+        (13, "rnd-s13-base-1"),
+        (13, "rnd-s13-low-1"),
+        (17, "rnd-s17-low-3"),
+        (17, "rnd-s17-low-4"),
+        (17, "rnd-s17-middle-0"),
+        (18, "rnd-s18-base-2"),
+        (19, "rnd-s19-base-1"),
+        (25, "rnd-s25-base-1"),
+        (25, "rnd-s25-high-3"),
+        (32, "rnd-s32-base-3"),
+        (36, "rnd-s36-low-1"),
+    ];
+    let p = Profile::paper();
+    let m = model(&p);
+    let program = Microprogram::assemble(&root(), &p.name).expect("assembles");
+    let leaves = tail_leaves(&program);
+    let mut marks: Vec<u16> = leaves.iter().map(|l| l.1).collect();
+    marks.sort_unstable();
+    let mut entries = Entries {
+        marks,
+        counts: Default::default(),
+    };
+    let mut sets = std::collections::BTreeMap::new();
+    for (seed, name) in JOBS {
+        let set = sets
+            .entry(seed)
+            .or_insert_with(|| interp::design::random_set(40, seed, 500.0));
+        let j = set
+            .iter()
+            .find(|j| j.name == name)
+            .unwrap_or_else(|| panic!("random set {seed} has no {name}"));
+        let model_run = m.run(j, Form::Fixed).expect("model");
+        let words = job_words(j, &m, &program).expect("words");
+        let limit = (model_run.records.len() as u64 + 100) * 4 * 100 + 100_000;
+        let machine = run_words(&program, &m, words, limit, &mut entries).expect("machine");
+        assert_eq!(machine.stop, emu::StopReason::Halted, "{name}");
+        assert_eq!(compare(&model_run, &machine), None, "{name}");
+    }
+    let missed: Vec<&str> = leaves
+        .iter()
+        .filter(|l| !entries.counts.contains_key(&l.1))
+        .map(|l| l.0.as_str())
+        .collect();
+    assert!(missed.is_empty(), "tail paths never taken: {missed:?}");
 }

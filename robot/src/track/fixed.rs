@@ -142,70 +142,94 @@ impl<'t> FixedTracker<'t> {
 }
 
 impl FixedTracker<'_> {
-    /// theta2's switched elevation test (`Profile::elevation_switch`, [`Theta2Switch`]) from
-    /// the Z error `ez` (theta2's E): `E = 2 wr sign(r) ez - wz sign(Z) er2`, where `er2` is the
-    /// lateral decision theta1 does not take this iteration (twice the radial error, signed by
-    /// s1 or c1 as the comparators give it) and the weights come from [`switch_weights`] on
-    /// `Z dtheta/2` and `r dtheta/2` (the H tables' sums, in proportion to Z and r); the band is
-    /// twice `wr |r dtheta/2| + wz |Z dtheta/2|` (the half-step band) or the profile's constant
-    /// band. Returns E in Z's fine units (halved) and its error sign. No product: the
-    /// weights are 0 or 1 and the signs are comparator outputs.
+    /// theta2's switched elevation test (`Profile::elevation_switch`, [`Theta2Switch`]) as the
+    /// microprogram's tail runs it, from the Z error `ez` (theta2's E): returns the lever and
+    /// the error sign it latches for theta2 (the step is `-lever * err`).
+    ///
+    /// The sums: `r = r dtheta / 2` (the half-step band's lever sum, in Q) and
+    /// `zs = Z dtheta / 2` (the H tables' sine sum), in proportion to r and Z; `er`, the radial
+    /// error, is the lateral decision theta1 does not take this iteration, halved by the
+    /// Am2901's arithmetic down shift ([`Decision::evaluate_halved`]), signed by s1 or c1 as the
+    /// comparators give it (`f`). With `g = sign(zs) f` and the region from [`switch_weights`]:
+    /// * the Z error where `2 |Z| <= r`: `err = sign(ez)` past the band `r`, lever `+1`;
+    /// * the radial error where `|Z| > 2 r`: `err = sign(er)` past `|zs|`, lever `-g` (the
+    ///   step `-g sign(er)` moves the tool point along `-sign(Z) er`);
+    /// * between: `E = ez - g er` past `r + |zs|`, lever `+1`.
+    ///
+    /// All in the Am2901's words, modulo 2^32. No product: the signs pick add or subtract.
     fn switched_elevation(
         &self,
         switch: &Theta2Switch,
         c: &[u32; 6],
         match_x: bool,
         ez: i32,
-    ) -> (i32, i8) {
+    ) -> (i8, i8) {
         let sum = |terms: &[super::program::Term]| sum_terms(0, terms, self.tables, c, &self.k);
-        // Z dtheta / 2 and r dtheta / 2: the band's sums, and in proportion to Z and r for the
-        // region compares and the signs (no Z or r word of their own).
-        let (z, r) = (sum(&switch.z_band), sum(&switch.r_band));
-        let (wz, wr) = switch_weights(z, r);
+        let (zs, r) = (sum(&switch.z_band), sum(&switch.r_band));
         let (_, s1neg, c1neg) = comparators(c[0], self.counters.n);
         let (other, flip) = if match_x {
             (&self.program.theta1_y, s1neg)
         } else {
             (&self.program.theta1_x, c1neg)
         };
-        let el2 = other.evaluate(self.tables, c, &self.k, &|r| self.register(r));
-        let er2 = if flip { el2.wrapping_neg() } else { el2 };
-        let signed = |v: i32, negative: bool| if negative { v.wrapping_neg() } else { v };
-        let mut e2 = 0i32;
-        if wr {
-            e2 = e2.wrapping_add(signed(ez.wrapping_mul(2), r < 0));
-        }
-        if wz {
-            e2 = e2.wrapping_sub(signed(er2, z < 0));
-        }
-        let band2 = if self.program.theta2.band_from_lever {
-            let mut b = 0i32;
-            if wr {
-                b = b.wrapping_add(r.wrapping_abs());
-            }
-            if wz {
-                b = b.wrapping_add(z.wrapping_abs());
-            }
-            b.wrapping_mul(2)
+        let er = other.evaluate_halved(self.tables, c, &self.k, &|r| self.register(r));
+        // g < 0: the radial error's sign, sign(Z) times the comparator's, is negative.
+        let g_negative = (zs < 0) != flip;
+        let band = if self.program.theta2.band_from_lever {
+            None
         } else {
-            self.bands[1].wrapping_mul(2)
+            Some(self.bands[1])
         };
-        (e2 >> 1, fixed_error_sign(e2, band2))
+        match switch_weights(zs, r) {
+            (false, _) => (1, fixed_error_sign(ez, band.unwrap_or(r))),
+            (true, false) => (
+                if g_negative { 1 } else { -1 },
+                fixed_error_sign(er, band.unwrap_or(zs.wrapping_abs())),
+            ),
+            (true, true) => {
+                let e = if g_negative {
+                    ez.wrapping_add(er)
+                } else {
+                    ez.wrapping_sub(er)
+                };
+                let both = r.wrapping_add(zs.wrapping_abs());
+                (1, fixed_error_sign(e, band.unwrap_or(both)))
+            }
+        }
     }
 }
 
-/// The switched elevation test's weights (`wz`, `wr`) for the tool point's `z` and `r` (the
-/// same units): `(false, true)` where `2 |z| <= |r|`, `(true, true)` up to `|z| <= 2 |r|`,
-/// `(true, false)` above (`robot::track::elevation_weights` in integers).
+/// The switched elevation test's weights (`wz`, `wr`) for `z = Z dtheta / 2` and
+/// `r = r dtheta / 2` as the microprogram's two compares give them: `wz` when `2 |z| > r`
+/// (`2z - r` or `2z + r` by the sign of z), else the Z error alone, `(false, true)`; then `wr`
+/// when `|z| <= 2 r` (`z - 2r` or `z + 2r`, the doubled r by a rotate of Q). The flags are the
+/// Am2901's (`LE`, `LT`: the true sign of the 33-bit result), `2z` is the Zs word shifted up.
+/// For `r >= 0` (the working range keeps `r >= 200 mm`) these are the float model's
+/// `robot::track::elevation_weights`: `(false, true)` where `2 |z| <= r`, `(true, true)` up
+/// to `|z| <= 2 r`, `(true, false)` above.
 pub fn switch_weights(z: i32, r: i32) -> (bool, bool) {
-    let (az, ar) = (i64::from(z).abs(), i64::from(r).abs());
-    if 2 * az <= ar {
-        (false, true)
-    } else if az <= 2 * ar {
-        (true, true)
+    let wide = |v: i32| i64::from(v);
+    let negative = z < 0;
+    let z2 = z.wrapping_shl(1);
+    let wz = if negative {
+        // -(2z + r) > 0: LT of 2z + r.
+        wide(z2) + wide(r) < 0
     } else {
-        (true, false)
+        // 2z - r > 0: not LE.
+        !(z2.wrapping_sub(r) == 0 || wide(z2) - wide(r) < 0)
+    };
+    if !wz {
+        return (false, true);
     }
+    let r2 = (r as u32).rotate_left(1) as i32;
+    let wr = if negative {
+        // -z - 2r <= 0: not LT of z + 2r.
+        wide(z) + wide(r2) >= 0
+    } else {
+        // z - 2r <= 0: LE.
+        z.wrapping_sub(r2) == 0 || wide(z) - wide(r2) < 0
+    };
+    (true, wr)
 }
 
 /// The step former's error sign: `sign(E)` without a band; with a band `D`, `-1` when
@@ -246,10 +270,10 @@ impl Tracker for FixedTracker<'_> {
             steps[d.joint] = -lever * err;
         }
         if let Some(switch) = &self.program.theta2_switch {
-            let (value, err) = self.switched_elevation(switch, &c, match_x, e[1]);
-            e[1] = value;
-            levers[1] = 1;
-            steps[1] = -err;
+            // e[1] stays the Z error: the lost-tracking check reads it (the microprogram's EZ).
+            let (lever, err) = self.switched_elevation(switch, &c, match_x, e[1]);
+            levers[1] = lever;
+            steps[1] = -lever * err;
         }
         // A joint past its limit holds this iteration's steps (the microprogram checks before
         // any step). Lost tracking, the Z or the lateral error past its limit, is checked after

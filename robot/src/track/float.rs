@@ -163,6 +163,7 @@ impl Tracker for FloatTracker {
         }
         // The weights of the switched elevation test (Z error, radial error), if it is on.
         let mut switch_weights = None;
+        let mut switched = None;
         if self.elevation_switch {
             // theta2: u2 = (-Z radial + r z) / |(Z, r)| with its components replaced by 0 or 1
             // in three regions of the tool point's elevation seen from the shoulder (the
@@ -175,7 +176,8 @@ impl Tracker for FloatTracker {
                 Axis::Y => (p.x - reference.x) * if c1neg { -1.0 } else { 1.0 },
             };
             let ez = p.z - reference.z;
-            e[1] = (wr * g.radial(&q).signum() * ez - wz * p.z.signum() * er) / fine;
+            // e[1] stays the Z error (the lost-tracking word, as in the fixed-point model).
+            switched = Some((wr * g.radial(&q).signum() * ez - wz * p.z.signum() * er) / fine);
             levers[1] = 1;
             switch_weights = Some((wz, wr));
         }
@@ -197,7 +199,12 @@ impl Tracker for FloatTracker {
         }
         let mut steps = [0i8; 6];
         for j in 0..6 {
-            steps[j] = -levers[j] * float_error_sign(e[j], bands[j]);
+            let tested = if j == 1 {
+                switched.unwrap_or(e[1])
+            } else {
+                e[j]
+            };
+            steps[j] = -levers[j] * float_error_sign(tested, bands[j]);
         }
         self.fault |= self.counters.limit();
         if self.fault {

@@ -288,6 +288,35 @@ impl Decision {
         acc = sum_terms(acc, &self.terms, tables, c, k);
         acc
     }
+
+    /// E halved as the Am2901 halves the word that adds the last term (`RAMD` with the
+    /// arithmetic linkage): the true 33-bit result of that add, less its low bit, with the true
+    /// sign shifted in. The switched elevation test reads the other lateral decision so
+    /// (`Theta2Switch`).
+    pub fn evaluate_halved(
+        &self,
+        tables: &Tables,
+        c: &[u32; 6],
+        k: &[u32; 8],
+        registers: &impl Fn(Register) -> i32,
+    ) -> i32 {
+        let Some((last, rest)) = self.terms.split_last() else {
+            return self.evaluate(tables, c, k, registers) >> 1;
+        };
+        let d = i64::from(tables.lookup(last.table, last.index(c, k, tables.counts_per_turn)));
+        let before = |start: i32| sum_terms(start, rest, tables, c, k);
+        // The last word's operands, as the ALU adds them (its first word also takes the start).
+        let (a, d) = match (self.start, rest.is_empty()) {
+            (Start::Minus(r), true) => (-i64::from(registers(r)), d),
+            (Start::Zero, true) => (0, d),
+            (Start::Plus(r), true) => (i64::from(registers(r)), d),
+            (Start::Minus(r), false) => (i64::from(before(registers(r).wrapping_neg())), d),
+            (Start::Zero, false) => (i64::from(before(0)), d),
+            (Start::Plus(r), false) => (i64::from(before(registers(r))), d),
+        };
+        let full = if last.subtract { a - d } else { a + d };
+        (full >> 1) as i32
+    }
 }
 
 /// Adds the terms to `acc`, modulo 2^32.
@@ -323,17 +352,18 @@ pub struct IterationProgram {
     pub theta5: Decision,
     /// theta6: `4 C6 - 4 CSC`, lever `-1`.
     pub theta6: Decision,
-    /// The switched elevation test for theta2, if the profile asks for it (the fixed-point
-    /// model only: the microprogram does not implement it).
+    /// The switched elevation test for theta2, if the profile asks for it (the paper profile
+    /// does; the microprogram runs it with the half-step band, `interp::codegen`'s tail).
     pub theta2_switch: Option<Theta2Switch>,
 }
 
 /// The sums the switched elevation test for theta2 reads besides theta2's and the other
 /// lateral decision's E (`Profile::elevation_switch`): theta2 on the Z error where |Z| <= r/2,
 /// on the Z error plus the radial error (signed by Z) up to |Z| = 2r, on the radial error
-/// above, with the half-step band of the same weights. The region compares and the signs of Z
-/// and r read the band's sums, which are in proportion to Z and r: the test needs no Z or r
-/// word (with the same worst path errors on three random sets as with them).
+/// above, with the half-step band of the same weights. The region compares and the sign of Z
+/// read the band's sums, which are in proportion to Z and r: the test needs no Z or r word
+/// (with the same worst path errors on three random sets as with them). r is taken as
+/// positive (the working range keeps r >= 200 mm).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Theta2Switch {
     /// `r dtheta / 2`: `h1 c2 + h2 c23 + h3 c234` (the half-step band's lever sum).
@@ -351,6 +381,9 @@ pub struct CycleEstimate {
     pub pipeline_fill: u32,
     /// Two more cycles per decision with a non-zero dead band (`E - D` and `E + D`, not stored).
     pub dead_band: u32,
+    /// The switched elevation test's tail on its longest path ([`SWITCH_TAIL_CYCLES`], in
+    /// place of theta2's two band words), 0 without it; its lookups are in `lookups`.
+    pub switch_tail: u32,
     /// Reference update per DDA axis step: 2 cycles for CR^2, 1 for the fine word.
     pub per_axis_step: u32,
     /// The DDA's own work in an iteration with a clock (an estimate, see [`DDA_CYCLES`]).
@@ -366,6 +399,11 @@ pub struct CycleEstimate {
 
 /// Table latency of the machine (`MachineConfig::table_latency`).
 pub const TABLE_LATENCY: u32 = 2;
+
+/// Cycles of the switched elevation test's tail on its longest path (Z and r both weigh): the
+/// two region compares, the band of both terms, their E and the two band tests. The Z test's
+/// two band words are not run with it. `interp::codegen` generates the tail.
+pub const SWITCH_TAIL_CYCLES: u32 = 6;
 
 /// The DDA's cycles in an iteration, estimated from the register operations `robot::dda`
 /// lists for a line: the deceleration compare, the ramp add and its limit compare, and the
@@ -560,18 +598,30 @@ impl IterationProgram {
                         _ => 0,
                     }
             })
-            .sum::<usize>() as u32;
+            .sum::<usize>() as u32
+            + self
+                .theta2_switch
+                .as_ref()
+                .map_or(0, |w| w.z_band.len() + self.theta1_y.terms.len()) as u32;
+        let switched = |d: &Decision| d.joint == 1 && self.theta2_switch.is_some();
         let dead_band = 2 * decisions
             .iter()
+            .filter(|d| !switched(d))
             .filter(|d| d.band_from_lever || profile.dead_band.lsb(d.band, profile) != 0)
             .count() as u32;
+        let switch_tail = if self.theta2_switch.is_some() {
+            SWITCH_TAIL_CYCLES
+        } else {
+            0
+        };
         let per_axis_step = 3;
         // The strobe rides on the word of the last term.
-        let fixed = lookups + TABLE_LATENCY + dead_band;
+        let fixed = lookups + TABLE_LATENCY + dead_band + switch_tail;
         CycleEstimate {
             lookups,
             pipeline_fill: TABLE_LATENCY,
             dead_band,
+            switch_tail,
             per_axis_step,
             dda: DDA_CYCLES.1,
             best: fixed + DDA_CYCLES.0,
@@ -617,16 +667,19 @@ impl IterationProgram {
                 joint + 1
             );
         };
+        let switched = self.theta2_switch.is_some();
         let emit = |s: &mut String, d: &Decision, cycle: &mut u32, mark: &str| {
             let j = d.joint + 1;
             if let (true, Lever::Sum { name, terms }) = (d.band_from_lever, &d.lever) {
-                // The half-step band: the lever sum first, in Q; then E; then E against Q.
+                // The half-step band: the lever sum first, in Q; then E; then E against Q (with
+                // the switched elevation test, its tail does).
+                let switch = switched && d.joint == 1;
                 for (i, t) in terms.iter().enumerate() {
                     let alu = if i == 0 { "Q = T" } else { "Q = Q + T" };
-                    let latch = if i + 1 == terms.len() {
-                        format!("FSIGN: lever{j} = sign({name}); Q = the band")
-                    } else {
-                        String::new()
+                    let latch = match (i + 1 == terms.len(), switch) {
+                        (true, false) => format!("FSIGN: lever{j} = sign({name}); Q = the band"),
+                        (true, true) => format!("Q = {name} (the switched test's)"),
+                        _ => String::new(),
                     };
                     *cycle += 1;
                     lookup_row(s, &format!("{cycle}{mark}"), d.joint, alu, t, &latch);
@@ -639,8 +692,16 @@ impl IterationProgram {
                         (0, Start::Zero) => op.trim_start_matches("+ ").to_string(),
                         _ => format!("F {op}"),
                     };
+                    let latch = if switch && i + 1 == d.terms.len() {
+                        format!("EZ = E = {}", d.quantity)
+                    } else {
+                        String::new()
+                    };
                     *cycle += 1;
-                    lookup_row(s, &format!("{cycle}{mark}"), d.joint, &alu, t, "");
+                    lookup_row(s, &format!("{cycle}{mark}"), d.joint, &alu, t, &latch);
+                }
+                if switch {
+                    return;
                 }
                 *cycle += 1;
                 alu_row(
@@ -754,10 +815,79 @@ impl IterationProgram {
         emit(&mut s, &self.theta4, &mut cycle, "");
         emit(&mut s, &self.theta5, &mut cycle, "");
         emit(&mut s, &self.theta6, &mut cycle, "");
+        if let Some(switch) = &self.theta2_switch {
+            for (i, t) in switch.z_band.iter().enumerate() {
+                let (alu, latch) = match (i, i + 1 == switch.z_band.len()) {
+                    (0, _) => ("T", ""),
+                    (_, false) => ("F + T", ""),
+                    (_, true) => (
+                        "F + T",
+                        "Zs = Z dtheta / 2 (scratchpad), 2 Zs (EL), status N = sign(Zs)",
+                    ),
+                };
+                cycle += 1;
+                lookup_row(&mut s, &cycle.to_string(), 1, alu, t, latch);
+            }
+            // The lateral decision theta1 does not take: the X branch's is theta1's Y test.
+            let radial = cycle;
+            for (other, mark, at) in [
+                (&self.theta1_y, "", &mut cycle),
+                (&self.theta1_x, "'", &mut radial.clone()),
+            ] {
+                for (i, t) in other.terms.iter().enumerate() {
+                    let op = if t.subtract { "- T" } else { "+ T" };
+                    let alu = match (i, other.start) {
+                        (0, Start::Plus(r)) => format!("{} {op}", r.name()),
+                        (0, Start::Minus(r)) => format!("-{} {op}", r.name()),
+                        (0, Start::Zero) => op.trim_start_matches("+ ").to_string(),
+                        _ => format!("F {op}"),
+                    };
+                    let latch = if i + 1 == other.terms.len() {
+                        format!(
+                            "ACC = F / 2, the radial error ({}); branch on sign(Zs)",
+                            other.quantity
+                        )
+                    } else {
+                        String::new()
+                    };
+                    *at += 1;
+                    lookup_row(&mut s, &format!("{at}{mark}"), 1, &alu, t, &latch);
+                }
+            }
+            for (alu, latch) in [
+                (
+                    "2 Zs -/+ r",
+                    "Z weighs: 2 \\|Zs\\| > r ? (branch on the comparator's sign f)",
+                ),
+                (
+                    "Zs -/+ 2 r (Q rotated)",
+                    "r weighs: \\|Zs\\| <= 2 r ? (branch: Z weighs or not)",
+                ),
+                ("Q = r + \\|Zs\\|", "branch: r weighs or not"),
+                ("EZ -/+ ACC", "E = Z error - g radial error, g = sign(Zs) f"),
+                (
+                    "E - Q (not stored)",
+                    "EHI: err2 = +1 if F > 0, else 0; lever2 = +1",
+                ),
+                ("E + Q (not stored)", "ELO: err2 = -1 if F < 0"),
+            ] {
+                cycle += 1;
+                alu_row(&mut s, &cycle.to_string(), 1, alu, latch);
+            }
+        }
         let _ = writeln!(
             s,
             "| (with {cycle}) | all | | | | | | | | STEP: strobe, step_j = -lever_j err_j, counters count |"
         );
+        if self.theta2_switch.is_some() {
+            let _ = writeln!(
+                s,
+                "\nThe switched elevation test's tail (the last {SWITCH_TAIL_CYCLES} cycles above, its longest path: Z and r both weigh) \
+                 branches on the sign of Zs, the comparator's sign f and the two compares; where only r weighs (|Z| <= r / 2), \
+                 EZ - r and EZ + r test the Z error after the second compare (4 cycles); where only Z weighs (|Z| > 2 r), \
+                 ACC -/+ |Zs| test the radial error with lever2 = -g (5 cycles)."
+            );
+        }
         let shift = profile.position_fraction_bits - profile.dda_fraction_bits;
         let _ = writeln!(
             s,
@@ -783,14 +913,19 @@ impl IterationProgram {
 pub fn document_section(profile: &Profile, program: &IterationProgram) -> String {
     let c = program.cycles(profile);
     format!(
-        "{}\nCycle estimate ({}): {} table terms + {} fill + {} dead band = {} cycles of tracking (the strobe rides \
+        "{}\nCycle estimate ({}): {} table terms + {} fill + {} dead band{} = {} cycles of tracking (the strobe rides \
          on the last word); + {} per DDA axis step (up to 3) and {} to {} for the DDA itself: **{} to {} of {} available**.\n",
         program.listing_markdown(profile),
         profile.name,
         c.lookups,
         c.pipeline_fill,
         c.dead_band,
-        c.lookups + c.pipeline_fill + c.dead_band,
+        if c.switch_tail > 0 {
+            format!(" + {} switched test's tail", c.switch_tail)
+        } else {
+            String::new()
+        },
+        c.lookups + c.pipeline_fill + c.dead_band + c.switch_tail,
         c.per_axis_step,
         DDA_CYCLES.0,
         DDA_CYCLES.1,
