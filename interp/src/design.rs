@@ -168,6 +168,14 @@ pub fn combinations() -> Vec<(String, Profile)> {
         "precision + switched elevation test for theta2 (over the 50-cycle budget)",
         &|p| p.elevation_switch = true,
     ));
+    out.push(with(
+        &precision,
+        "precision + switched elevation test + half the joint step (2^18 counts per turn: PROMs and index adders twice as deep; over the 50-cycle budget)",
+        &|p| {
+            p.elevation_switch = true;
+            p.counts_per_turn = 1 << 18;
+        },
+    ));
     out
 }
 
