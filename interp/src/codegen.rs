@@ -759,24 +759,17 @@ fn bodies(model: &Interpolator) -> Result<String, CodegenError> {
     writeln!(out).unwrap();
     let mut x = String::new();
     let mut y = String::new();
-    let tail = |label: &str, match_x: bool| {
-        program
+    // One body, with the switched elevation test's tail if the profile has it.
+    let emit = |label: &str, match_x: bool, text: &mut String| {
+        let tail = program
             .theta2_switch
             .as_ref()
-            .map(|_| switch_tail(label, match_x))
+            .map(|_| switch_tail(label, match_x));
+        let ops = body_ops(program, profile, match_x, label)?;
+        body(label, &ops, tail.as_deref(), text)
     };
-    let nx = body(
-        "track_x",
-        &body_ops(program, profile, true, "track_x")?,
-        tail("track_x", true).as_deref(),
-        &mut x,
-    )?;
-    let ny = body(
-        "track_y",
-        &body_ops(program, profile, false, "track_y")?,
-        tail("track_y", false).as_deref(),
-        &mut y,
-    )?;
+    let nx = emit("track_x", true, &mut x)?;
+    let ny = emit("track_y", false, &mut y)?;
     if program.theta2_switch.is_some() {
         writeln!(
             out,

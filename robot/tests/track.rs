@@ -519,3 +519,51 @@ fn the_switched_elevation_weights_cut_at_half_and_twice_the_radius() {
     assert_eq!(elevation_weights(801.0, 400.0), (1.0, 0.0));
     assert_eq!(elevation_weights(-801.0, 400.0), (1.0, 0.0));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 500,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x2901_2910),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// The machine's two compares give the float model's weights wherever r >= 0 and nothing
+    /// wraps.
+    #[test]
+    fn the_switched_weights_are_the_float_ones_for_any_z_and_r(
+        z in -(1i32 << 29)..(1i32 << 29),
+        r in 0i32..(1i32 << 29),
+    ) {
+        use robot::track::{elevation_weights, switch_weights};
+        let (wz, wr) = switch_weights(z, r);
+        proptest::prop_assert_eq!(
+            (f64::from(u8::from(wz)), f64::from(u8::from(wr))),
+            elevation_weights(f64::from(z), f64::from(r))
+        );
+    }
+
+    /// The radial error the switched test reads is the lateral E halved (arithmetic shift)
+    /// wherever the sum does not wrap: any counters, start registers in range.
+    #[test]
+    fn the_halved_lateral_error_is_half_the_lateral_error(
+        c in proptest::array::uniform6(0u32..131_072),
+        x in -(1i32 << 26)..(1i32 << 26),
+        y in -(1i32 << 26)..(1i32 << 26),
+    ) {
+        use robot::track::program::Register;
+        static BENCH: std::sync::OnceLock<Bench> = std::sync::OnceLock::new();
+        let bench = BENCH.get_or_init(|| Bench::new(Profile::precision()));
+        let registers = |r: Register| match r {
+            Register::X2f => x,
+            Register::Y2f => y,
+            _ => 0,
+        };
+        let k = [0u32; 8];
+        for d in [&bench.program.theta1_x, &bench.program.theta1_y] {
+            proptest::prop_assert_eq!(
+                d.evaluate_halved(&bench.tables, &c, &k, &registers),
+                d.evaluate(&bench.tables, &c, &k, &registers) >> 1
+            );
+        }
+    }
+}

@@ -304,15 +304,17 @@ impl Decision {
             return self.evaluate(tables, c, k, registers) >> 1;
         };
         let d = i64::from(tables.lookup(last.table, last.index(c, k, tables.counts_per_turn)));
-        let before = |start: i32| sum_terms(start, rest, tables, c, k);
-        // The last word's operands, as the ALU adds them (its first word also takes the start).
-        let (a, d) = match (self.start, rest.is_empty()) {
-            (Start::Minus(r), true) => (-i64::from(registers(r)), d),
-            (Start::Zero, true) => (0, d),
-            (Start::Plus(r), true) => (i64::from(registers(r)), d),
-            (Start::Minus(r), false) => (i64::from(before(registers(r).wrapping_neg())), d),
-            (Start::Zero, false) => (i64::from(before(0)), d),
-            (Start::Plus(r), false) => (i64::from(before(registers(r))), d),
+        let start = match self.start {
+            Start::Zero => 0i32,
+            Start::Plus(r) => registers(r),
+            Start::Minus(r) => registers(r).wrapping_neg(),
+        };
+        // The last word's other operand: the sum so far, or (a one-term sum) the start as the
+        // ALU takes it, `D - r` for a negated register.
+        let a = match (self.start, rest.is_empty()) {
+            (Start::Minus(r), true) => -i64::from(registers(r)),
+            (_, true) => i64::from(start),
+            (_, false) => i64::from(sum_terms(start, rest, tables, c, k)),
         };
         let full = if last.subtract { a - d } else { a + d };
         (full >> 1) as i32
