@@ -510,15 +510,12 @@ fn switch_tail(label: &str, match_x: bool) -> String {
             let blk = format!("{label}_{z}{}", if f { "f" } else { "" });
             // g < 0: the radial error counts against Z's sign.
             let g_neg = zneg != f;
-            for (i, (fields, comment)) in switch_block(&blk, zneg, g_neg).into_iter().enumerate() {
-                let l = match i {
-                    0 if f => Some(blk.clone()),
-                    5 => Some(format!("{blk}_wr")),
-                    7 => Some(format!("{blk}_wz")),
-                    _ => None,
-                };
-                lines.push((l, fields, comment));
+            let mut words = switch_block(&blk, zneg, g_neg);
+            if f {
+                // The comparator's branch lands on the block's first word.
+                words[0].0 = Some(blk.clone());
             }
+            lines.extend(words);
         }
     }
     let mut out = String::new();
@@ -533,8 +530,8 @@ fn switch_tail(label: &str, match_x: bool) -> String {
 
 /// One block of the tail (`switch_tail`) for a sign of Z and of `g`: the second compare, the
 /// band of both terms, then the three regions' band tests (both, `_wr`: the Z error alone,
-/// `_wz`: the radial error alone). Nine words, as (fields, comment).
-fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(String, String)> {
+/// `_wz`: the radial error alone). Nine words, as (label, fields, comment).
+fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(Option<String>, String, String)> {
     let zs = "dsrc=SCR imm=S_ZS";
     let j2 = "dst=NOP stj=J2";
     let strobe = "stb=STEP seq=CRTN";
@@ -555,16 +552,19 @@ fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(String, String)> {
     let lever = if g_neg { "POS" } else { "NEG" };
     vec![
         (
+            None,
             format!(
                 "{zs} src=DQ {c2} dst=RAMQD b=EL shift=ROT sl=LOAD seq=CJP {not_wz} ba={blk}_wr"
             ),
             "|Zs| - 2 r <= 0 ? (r weighs); Q = r; |Z| <= r / 2: the Z error alone".to_string(),
         ),
         (
+            None,
             format!("{zs} src=DQ {plus_abs} dst=QREG seq=CJP {not_wr} ba={blk}_wz"),
             "Q = r + |Zs|, the band of both; |Z| > 2 r: the radial error alone".to_string(),
         ),
         (
+            None,
             format!("src=AB a=EZ b=ACC {radial} dst=RAMF"),
             format!(
                 "ACC = Z error {} radial error",
@@ -572,22 +572,27 @@ fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(String, String)> {
             ),
         ),
         (
+            None,
             format!("src=AQ a=ACC alu=SUBS cin=ONE {j2} stm=EHI lev=POS"),
             "E - Q > 0 ?".to_string(),
         ),
         (
+            None,
             format!("src=AQ a=ACC alu=ADD {j2} stm=ELO {strobe}"),
             "E + Q < 0 ?; strobe the six steps, return".to_string(),
         ),
         (
+            Some(format!("{blk}_wr")),
             format!("src=AQ a=EZ alu=SUBS cin=ONE {j2} stm=EHI lev=POS"),
             "the Z error: E - r > 0 ?".to_string(),
         ),
         (
+            None,
             format!("src=AQ a=EZ alu=ADD {j2} stm=ELO {strobe}"),
             "E + r < 0 ?; strobe the six steps, return".to_string(),
         ),
         (
+            Some(format!("{blk}_wz")),
             format!("{zs} src=DA a=ACC {minus_abs} {j2} stm=EHI lev={lever}"),
             format!(
                 "the radial error: E - |Zs| > 0 ? (lever {})",
@@ -595,6 +600,7 @@ fn switch_block(blk: &str, zneg: bool, g_neg: bool) -> Vec<(String, String)> {
             ),
         ),
         (
+            None,
             format!("{zs} src=DA a=ACC {plus_abs} {j2} stm=ELO {strobe}"),
             "E + |Zs| < 0 ?; strobe the six steps, return".to_string(),
         ),
