@@ -280,13 +280,17 @@ impl Decision {
         k: &[u32; 8],
         registers: &impl Fn(Register) -> i32,
     ) -> i32 {
-        let mut acc = match self.start {
-            Start::Zero => 0i32,
+        sum_terms(self.start_value(registers), &self.terms, tables, c, k)
+    }
+
+    /// The accumulator's start: 0, or a register or its negation (modulo 2^32).
+    #[inline]
+    fn start_value(&self, registers: &impl Fn(Register) -> i32) -> i32 {
+        match self.start {
+            Start::Zero => 0,
             Start::Plus(r) => registers(r),
             Start::Minus(r) => registers(r).wrapping_neg(),
-        };
-        acc = sum_terms(acc, &self.terms, tables, c, k);
-        acc
+        }
     }
 
     /// E halved as the Am2901 halves the word that adds the last term (`RAMD` with the
@@ -304,11 +308,7 @@ impl Decision {
             return self.evaluate(tables, c, k, registers) >> 1;
         };
         let d = i64::from(tables.lookup(last.table, last.index(c, k, tables.counts_per_turn)));
-        let start = match self.start {
-            Start::Zero => 0i32,
-            Start::Plus(r) => registers(r),
-            Start::Minus(r) => registers(r).wrapping_neg(),
-        };
+        let start = self.start_value(registers);
         // The last word's other operand: the sum so far, or (a one-term sum) the start as the
         // ALU takes it, `D - r` for a negated register.
         let a = match (self.start, rest.is_empty()) {
