@@ -357,13 +357,18 @@ pub fn evaluate(
 
 fn options_text(p: &Profile) -> String {
     format!(
-        "unit {} mm, dtheta {:.5} deg, DDA 1/{} unit, {} phase(s), band {} mm, theta1 {}, theta2 {:?} lever, {:?} band",
+        "unit {} mm, dtheta {:.5} deg, DDA 1/{} unit, {} phase(s), band {} mm, theta1 {}, theta2 {}, {:?} lever, {:?} band",
         p.unit_mm,
         p.dtheta_rad().to_degrees(),
         1u32 << p.dda_fraction_bits,
         p.dda_phases,
         p.dead_band.position_mm,
         p.theta1_choice.name(),
+        if p.elevation_switch {
+            "switched elevation test"
+        } else {
+            "Z test"
+        },
         p.theta2_lever,
         p.theta2_band
     )
