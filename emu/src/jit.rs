@@ -336,6 +336,8 @@ pub(crate) struct Jit {
     pub calls: u64,
     /// Cycles run by compiled code.
     pub cycles: u64,
+    /// Host time spent compiling.
+    pub compile_time: std::time::Duration,
 }
 
 /// `Jit::hits` at which a block looks for code another machine compiled.
@@ -373,6 +375,7 @@ impl Jit {
             blocks_compiled: 0,
             calls: 0,
             cycles: 0,
+            compile_time: std::time::Duration::ZERO,
         })
     }
 
@@ -428,7 +431,9 @@ impl Jit {
                 Some(found) => found.ok(),
                 None if self.hits[a] < self.threshold => return None,
                 None => {
+                    let started = std::time::Instant::now();
                     let made = code.compile(words, program, self.turn);
+                    self.compile_time += started.elapsed();
                     code.compiled[a] = Some(made.ok_or(()));
                     self.blocks_compiled += u64::from(made.is_some());
                     made
@@ -1641,6 +1646,7 @@ impl Slot {
                     blocks_compiled: j.blocks_compiled,
                     calls: j.calls,
                     cycles: j.cycles,
+                    compile_time: j.compile_time,
                 }
             })
     }

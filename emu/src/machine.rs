@@ -125,6 +125,9 @@ pub struct JitStats {
     pub calls: u64,
     /// Cycles those entries ran in native code (of [`Machine::cycles`]).
     pub cycles: u64,
+    /// Host time this machine spent compiling blocks (not counting code it found compiled by
+    /// another machine of the same program): part of the run's time.
+    pub compile_time: std::time::Duration,
 }
 
 /// A machine fault: the run cannot go on.

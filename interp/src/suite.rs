@@ -52,6 +52,9 @@ pub struct JobResult {
     pub emulated_hz: f64,
     /// Of `cycles`, those the emulator ran as native code (its block compiler).
     pub native_cycles: u64,
+    /// Of the host time, seconds the emulator spent compiling native code in this job's
+    /// machine (a block compiles once per program; the job that makes it hot pays).
+    pub compile_seconds: f64,
     /// The machine stopped by a halt with the done code (not a fault or a limit).
     pub completed: bool,
     /// The fault register at the end.
@@ -107,6 +110,7 @@ pub fn run_one(
         cycles: machine.cycles,
         emulated_hz: machine.cycles as f64 / machine.wall_seconds.max(1e-9),
         native_cycles: machine.jit.cycles,
+        compile_seconds: machine.jit.compile_time.as_secs_f64(),
         completed: machine.stop == emu::StopReason::Halted && machine.fault == 0,
         fault: machine.fault,
     })
@@ -230,13 +234,14 @@ pub fn summary(r: &ProfileReport) -> String {
     let cycles: u64 = r.jobs.iter().map(|j| j.cycles).sum();
     let secs: f64 = r.jobs.iter().map(|j| j.cycles as f64 / j.emulated_hz).sum();
     let native: u64 = r.jobs.iter().map(|j| j.native_cycles).sum();
+    let compiling: f64 = r.jobs.iter().map(|j| j.compile_seconds).sum();
     format!(
         "profile {}: iteration {} cycles measured, {} static bound (lines {}, arcs {}, settle {}), {} available; \
          increment at 500 mm/s ({} iterations) {} cycles measured, {} static, {} budget; \
          segment changes (a period of their own, at rest) {} cycles measured over {} changes, {} static; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine, \
-         {:.0}% of the cycles as native code)",
+         {:.0}% of the cycles as native code; {:.2} of its {:.2} s compiling)",
         r.profile,
         worst,
         r.static_iteration_cycles,
@@ -257,6 +262,8 @@ pub fn summary(r: &ProfileReport) -> String {
         cycles as f64 / secs.max(1e-9) / 1e6,
         cycles as f64 / secs.max(1e-9) / 5e6,
         native as f64 * 100.0 / cycles.max(1) as f64,
+        compiling,
+        secs,
     )
 }
 
