@@ -148,6 +148,16 @@ fn immediate(band: i32, joint: usize) -> Result<String, CodegenError> {
     }
 }
 
+/// A term word's `fields` (as [`term_fields`] writes them) with the part `from` of its ALU
+/// destination replaced by `to`; every term word has it.
+fn redirect(fields: &str, from: &str, to: &str) -> String {
+    assert!(
+        fields.contains(from),
+        "a term word without `{from}`: {fields}"
+    );
+    fields.replacen(from, to, 1)
+}
+
 /// The ALU words of one decision: its E, its dead band, its lever. With `keep`, E less the band
 /// is also written to that register (by the band's first word, or by a word of its own).
 fn decision_ops(
@@ -263,7 +273,7 @@ fn half_step_ops(
         let first = (i == 0).then_some(d.start);
         let mut fields = term_fields(first, t, d.joint)?;
         if i + 1 == n {
-            fields = fields.replace("b=ACC", &format!("b={e}"));
+            fields = redirect(&fields, "b=ACC", &format!("b={e}"));
         }
         ops.push(Op {
             fields,
@@ -446,7 +456,7 @@ fn switch_sums(
         let mut fields = term_fields((i == 0).then_some(Start::Zero), t, 1)?;
         let mut comment = format!("theta2 switch Z dtheta / 2: {t}");
         if i + 1 == n {
-            fields = fields.replace("b=ACC dst=RAMF", "b=EL dst=RAMU");
+            fields = redirect(&fields, "b=ACC dst=RAMF", "b=EL dst=RAMU");
             fields.push_str(" ydst=SCR imm=S_ZS sl=LOAD");
             comment.push_str("; S_ZS = Zs, EL = 2 Zs, N = sign(Zs)");
         }
@@ -466,7 +476,7 @@ fn switch_sums(
         let mut fields = term_fields((i == 0).then_some(other.start), t, 0)?;
         let mut comment = format!("theta2 switch radial error ({}): {t}", other.quantity);
         if i + 1 == m {
-            fields = fields.replace("dst=RAMF", "dst=RAMD shift=ARITH");
+            fields = redirect(&fields, "dst=RAMF", "dst=RAMD shift=ARITH");
             write!(fields, " seq=CJP cc=N ba={label}_zn").unwrap();
             comment.push_str("; ACC = E / 2; Zs < 0: the tail for negative Z");
         }
@@ -809,4 +819,32 @@ pub fn generated_path(profile: &Profile) -> String {
 /// Where the generated `lost_checks` macro of a profile lives, relative to the workspace root.
 pub fn generated_checks_path(profile: &Profile) -> String {
     format!("microcode/generated/checks_{}.uasm", profile.name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The tail's paths as the model counts them: the first compare, then the block's words
+    /// up to each path's strobe (both: the block's first five; `_wr` and `_wz` after the
+    /// compares they follow).
+    #[test]
+    fn the_tails_longest_path_is_the_models_estimate() {
+        for zneg in [false, true] {
+            for g_neg in [false, true] {
+                let words = switch_block("b", zneg, g_neg);
+                let label = |i: usize| words[i].0.as_deref();
+                let strobes = |i: usize| words[i].1.contains("stb=STEP seq=CRTN");
+                assert_eq!((label(5), label(7)), (Some("b_wr"), Some("b_wz")));
+                assert!(strobes(4) && strobes(6) && strobes(8));
+                assert_eq!(words.iter().filter(|w| w.1.contains("stb=STEP")).count(), 3);
+                // Words from `i` to the first strobe; each path runs the first compare, the
+                // block's compares up to its branch, then its own words.
+                let run = |i: usize| (i..words.len()).find(|&k| strobes(k)).unwrap() - i + 1;
+                let paths = [1 + run(0), 1 + 1 + run(5), 1 + 2 + run(7)];
+                assert_eq!(paths, [6, 4, 5]);
+                assert_eq!(paths.iter().max(), Some(&(SWITCH_TAIL_CYCLES as usize)));
+            }
+        }
+    }
 }
