@@ -40,6 +40,7 @@ use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
 use crate::mark;
 use crate::observe::Observer;
 use crate::pipe::{self, Pipe, Stage};
+#[cfg(debug_assertions)]
 use crate::step::count_steps;
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
@@ -56,6 +57,52 @@ pub(crate) enum FastExit {
     Fault(Fault),
     /// The host asked for a pause at a strobe (the run stops after that edge).
     Paused,
+}
+
+/// What a compiled block's call gives and takes besides the machine's registers.
+struct Call<'a> {
+    /// The cycle of the call's first word.
+    start: u64,
+    /// `jit::State::entry`.
+    entry: u16,
+    /// `jit::State::tick`.
+    tick: u64,
+    /// `jit::State::period`.
+    period: u64,
+    /// `jit::State::inside`.
+    inside: u16,
+    /// `jit::State::batch`.
+    batch: bool,
+    /// The mark events recorded so far.
+    events: &'a mut Vec<crate::mark::MarkEvent>,
+    /// The strobes the code clocked, each with the number of mark events recorded before it.
+    batched: &'a mut Vec<(usize, StepEvent)>,
+}
+
+/// The strobes a call of compiled code keeps before it hands them over (it returns to the fast
+/// loop after the strobe that reached it): memory stays flat on long runs.
+const BATCH: usize = 256;
+
+/// The compiled code's callbacks for one call: the fast loop's core and the batched strobes.
+struct Hooks<'a, 'm> {
+    core: &'a mut Core<'m>,
+    batched: &'a mut Vec<(usize, StepEvent)>,
+    start: u64,
+    /// The program reads the step latch (`jit::Compiled::reads_steps`).
+    reads_steps: bool,
+}
+
+impl crate::jit::Callbacks for Hooks<'_, '_> {
+    /// `Core::strobe`, its event kept after the call's first `marks` mark events.
+    fn strobe(&mut self, cycle: u64, latch_word: &mut u32, marks: usize) -> u32 {
+        let event = self.core.strobe(self.start + cycle);
+        if self.reads_steps {
+            *latch_word = self.core.steps.latch_word();
+        }
+        self.batched.push((marks, event));
+        let full = self.batched.len() >= BATCH;
+        u32::from(self.core.live & ANGLE_BITS) | u32::from(full) << crate::jit::FULL_SHIFT
+    }
 }
 
 /// The live condition inputs as a bit per condition code.
@@ -273,21 +320,60 @@ impl Core<'_> {
     /// block, so the next word is the first to see them).
     #[inline(never)]
     fn strobe(&mut self, cycle: u64) -> StepEvent {
-        let steps = self.steps.strobe(self.hold);
+        // `StepFormer::strobe` and `count_steps`, formed in registers and stored once: the
+        // latches and counters are not read back from memory right after their narrow stores
+        // (which the host cannot forward to a wider load).
+        #[cfg(debug_assertions)]
+        let (mut former, mut angles) = (*self.steps, self.angles.clone());
+        let mut steps = [0i8; JOINTS];
+        if !self.hold {
+            for (j, step) in steps.iter_mut().enumerate() {
+                let err = self.steps.err[j];
+                *step = if self.steps.lever_neg[j] { err } else { -err };
+            }
+        }
+        self.steps.err = [0; JOINTS];
+        self.steps.latch = steps;
         if steps != [0; JOINTS] {
-            count_steps(self.angles, &steps);
-            self.sums = angle_sums(&self.angles.counters);
+            let n = self.angles.n;
+            let mut counters = self.angles.counters;
+            for (c, &step) in counters.iter_mut().zip(&steps) {
+                *c = match step {
+                    1 if *c + 1 >= n => 0,
+                    1 => *c + 1,
+                    -1 if *c == 0 => n - 1,
+                    -1 => *c - 1,
+                    _ => *c,
+                };
+            }
+            self.angles.counters = counters;
+            self.sums = angle_sums(&counters);
             self.moved = true;
             self.live = (self.live & !ANGLE_BITS) | angle_bits(self.angles);
+        }
+        #[cfg(debug_assertions)]
+        {
+            let expected = former.strobe(self.hold);
+            count_steps(&mut angles, &expected);
+            debug_assert_eq!(steps, expected, "the step strobe");
+            debug_assert_eq!(*self.steps, former, "the step former");
+            debug_assert_eq!(self.angles.counters, angles.counters, "the angle counters");
         }
         StepEvent { cycle, steps }
     }
 
     /// Runs a compiled block (`jit`) on this state: the machine's registers go in through
-    /// `jit::State` and the scalars come back. Returns the outcome (`jit::left`, ...) and the
-    /// cycles it ran, at most `budget`.
+    /// `jit::State` and the scalars come back, `call` gives and takes the rest (the timer, the
+    /// marks, the strobes the code clocked through its callbacks). Returns the outcome
+    /// (`jit::left`, ...) and the cycles it ran, at most `budget`.
     #[inline]
-    fn run_compiled(&mut self, block: &crate::jit::Compiled, budget: u64) -> (u64, u64) {
+    fn run_compiled(
+        &mut self,
+        block: &crate::jit::Compiled,
+        functions: *const usize,
+        budget: u64,
+        call: &mut Call<'_>,
+    ) -> (u64, u64) {
         let Some((ram, q)) = self.alu.words_mut_32() else {
             unreachable!("the JIT runs 32-bit words only")
         };
@@ -317,10 +403,30 @@ impl Core<'_> {
             stack: self.stack.as_mut_ptr(),
             budget,
             done: 0,
+            tick: call.tick,
+            entry: u32::from(call.entry),
+            period: call.period,
+            inside: u32::from(call.inside),
+            batch: u32::from(call.batch),
+            functions,
+            hooks: core::ptr::null_mut(),
+            strobe: 0,
+            marks: core::ptr::null_mut(),
+            marks_len: 0,
+            marks_cap: 0,
+            start: call.start,
         };
-        let outcome = block.call(&mut state);
+        let outcome = {
+            let mut hooks = Hooks {
+                core: self,
+                batched: call.batched,
+                start: call.start,
+                reads_steps: block.reads_steps,
+            };
+            block.call(&mut state, &mut hooks, call.events)
+        };
         debug_assert!(
-            state.done >= 1 && state.done <= budget,
+            state.done <= budget && (state.done >= 1 || crate::jit::not_entered(outcome)),
             "the compiled block's budget"
         );
         self.sr = state.sr as u8;
@@ -330,6 +436,8 @@ impl Core<'_> {
         self.reg = state.reg as u16;
         self.sp = state.sp as u8;
         self.sole = Stage::from_bits(state.sole);
+        call.tick = state.tick;
+        call.inside = state.inside as u16;
         (outcome, state.done)
     }
 
@@ -490,14 +598,38 @@ fn table_index(sums: &[u32; 16], k: &[u32; KREGS], m: &Modulus, op: &Op) -> u32 
 }
 
 /// The live bits of the angle unit's comparators.
-const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
+pub(crate) const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
     | 1 << Condition::S1NEG as u16
     | 1 << Condition::C1NEG as u16
     | 1 << Condition::LIMIT as u16;
 
-/// The angle unit's comparators as live bits (`live_bits` of its part of the live inputs).
+/// The angle unit's comparators as live bits (`live_bits` of its part of the live inputs):
+/// `AngleUnit::conditions` without its division (theta1 modulo half a turn by at most two
+/// subtractions: the counters are below the turn), as every strobe that steps a joint needs it.
+#[inline]
 fn angle_bits(angles: &AngleUnit) -> u16 {
-    let (t1xy, s1neg, c1neg, limit) = angles.conditions();
+    let n = u64::from(angles.n);
+    let t1 = u64::from(angles.counters[0]);
+    let half = n / 2;
+    let mut m = t1;
+    if half != 0 {
+        while m >= half {
+            m -= half;
+        }
+    }
+    let t1xy = 8 * m > n && 8 * m < 3 * n;
+    let s1neg = 2 * t1 > n;
+    let c1neg = 4 * t1 > n && 4 * t1 < 3 * n;
+    let mut limit = false;
+    for j in 0..JOINTS {
+        let a = angles.signed(angles.counters[j]);
+        limit |= a < angles.limit_lo[j] || a > angles.limit_hi[j];
+    }
+    debug_assert_eq!(
+        (t1xy, s1neg, c1neg, limit),
+        angles.conditions(),
+        "the angle comparators"
+    );
     u16::from(t1xy) << Condition::T1XY as u16
         | u16::from(s1neg) << Condition::S1NEG as u16
         | u16::from(c1neg) << Condition::C1NEG as u16
@@ -585,6 +717,8 @@ impl Machine {
         let mut cycle = start;
         let mut exit = FastExit::Done;
 
+        let batching = host.steps_in_batches();
+        let mut batched = core::mem::take(&mut self.batched);
         let mut stack = [0u16; MAX_STACK_DEPTH];
         stack[..usize::from(self.seq.stack_pointer())].copy_from_slice(self.seq.stack());
         let mut block_ops = core::mem::take(&mut self.block_ops);
@@ -696,16 +830,51 @@ impl Machine {
                     // leaves the Am2910 to the loop (a stack action, or Y from the register or
                     // the stack), with its address.
                     let mut ended = None;
+                    let mut batch_paused = false;
                     if let Some(block) = compiled {
-                        let (outcome, done) = core.run_compiled(&block, end - cycle);
+                        // The code runs to the end of the stretch: it clocks the timer's ticks,
+                        // records the mark events and, for a host that takes them in batches,
+                        // the strobes, all of which it hands over here, in order.
+                        let mut call = Call {
+                            start: cycle,
+                            entry: pc,
+                            tick: if period == 0 {
+                                i64::MAX as u64
+                            } else {
+                                tick_cycle - cycle
+                            },
+                            period: u64::from(period),
+                            inside,
+                            batch: batching,
+                            events: &mut marks.events,
+                            batched: &mut batched,
+                        };
+                        let functions = jit
+                            .as_deref()
+                            .map_or(core::ptr::null(), crate::jit::Jit::entries);
+                        let (outcome, done) =
+                            core.run_compiled(&block, functions, limit - cycle, &mut call);
+                        if crate::jit::not_entered(outcome) || done == 0 {
+                            // Not a block of the function (nothing ran): it stays interpreted.
+                            if let Some(j) = jit.as_deref_mut() {
+                                j.forget(a);
+                            }
+                            continue 'dispatch;
+                        }
+                        if period != 0 {
+                            tick_cycle = cycle + call.tick;
+                            end = limit.min(tick_cycle.saturating_add(1));
+                        }
+                        inside = call.inside;
+                        idle_loops = 0;
                         if let Some(j) = jit.as_deref_mut() {
                             j.cycles += done;
                         }
-                        if marked && done > 1 {
-                            // A marked word is alone in its block: the code went on past it at
-                            // the next cycle, to unmarked words.
-                            mark::cross(&mut marks.events, &mut inside, pc, false, cycle + 1);
-                        }
+                        // A batching host should not pause; when it does, the stretch ends
+                        // after the call's last edge.
+                        batch_paused = !batched.is_empty()
+                            && deliver_batched(&mut marks.events, &mut batched, observer, host)
+                                == Flow::Pause;
                         if crate::jit::left(outcome) {
                             // The code ran up to a word whose next address it knows, and that
                             // word's Am2910 action; a strobe there is the loop's to clock and
@@ -717,13 +886,15 @@ impl Machine {
                             pc = crate::jit::address(outcome);
                             core.upc = (pc + 1) & ADDRESS_MASK;
                             if let Some(event) = strobe.take() {
-                                idle_loops = 0;
                                 if deliver(&mut marks.events, observer, host, &event) == Flow::Pause
                                 {
-                                    exit = FastExit::Paused;
-                                    stopped = true;
-                                    break;
+                                    batch_paused = true;
                                 }
+                            }
+                            if batch_paused {
+                                exit = FastExit::Paused;
+                                stopped = true;
+                                break;
                             }
                             continue 'dispatch;
                         }
@@ -821,10 +992,13 @@ impl Machine {
                     if let Some(event) = strobe.take() {
                         idle_loops = 0;
                         if deliver(&mut marks.events, observer, host, &event) == Flow::Pause {
-                            exit = FastExit::Paused;
-                            stopped = true;
-                            break;
+                            batch_paused = true;
                         }
+                    }
+                    if batch_paused {
+                        exit = FastExit::Paused;
+                        stopped = true;
+                        break;
                     }
                     if last.touches & extra::IDLE != 0 {
                         if pc == address {
@@ -922,6 +1096,7 @@ impl Machine {
         *table_clean_from = clean_from;
         self.table.data = data;
         self.block_ops = block_ops;
+        self.batched = batched;
         self.block_of = block_of;
         self.jit.put(jit);
         self.pipe.sync(&mut self.table);
@@ -962,6 +1137,31 @@ fn deliver<H: Host + ?Sized, O: Observer + ?Sized>(
         observer.mark(&e);
     }
     host.step(event)
+}
+
+/// Hands the strobes a compiled call batched to the host, each after the mark events recorded
+/// before it, as [`deliver`] does for one; the later mark events stay. Returns `Pause` when the
+/// host asked for one at any of them.
+#[inline(never)]
+fn deliver_batched<H: Host + ?Sized, O: Observer + ?Sized>(
+    events: &mut Vec<crate::mark::MarkEvent>,
+    batched: &mut Vec<(usize, StepEvent)>,
+    observer: &mut O,
+    host: &mut H,
+) -> Flow {
+    let mut taken = 0;
+    let mut flow = Flow::Continue;
+    for (before, event) in batched.drain(..) {
+        for e in &events[taken..before] {
+            observer.mark(e);
+        }
+        taken = before;
+        if host.step(&event) == Flow::Pause {
+            flow = Flow::Pause;
+        }
+    }
+    events.drain(..taken);
+    flow
 }
 
 /// Counts the Am2910's data sheet events.

@@ -87,6 +87,14 @@ pub trait Host {
         let _ = event;
         Flow::Continue
     }
+    /// Whether the host takes its step events in batches: it never pauses at a step and needs
+    /// nothing of the machine when it gets one, so the emulator may hand several over at once,
+    /// in order and each after the mark events before it, some cycles after their edges (its
+    /// native code then runs on through the strobes). The default is no: each event comes
+    /// right after its edge.
+    fn steps_in_batches(&self) -> bool {
+        false
+    }
 }
 
 /// A host that ignores everything.
@@ -101,6 +109,9 @@ impl<H: Host + ?Sized> Host for &mut H {
     }
     fn step(&mut self, event: &StepEvent) -> Flow {
         (**self).step(event)
+    }
+    fn steps_in_batches(&self) -> bool {
+        (**self).steps_in_batches()
     }
 }
 
@@ -181,5 +192,9 @@ impl Host for Recorder {
             self.steps.push(*event);
         }
         Flow::Continue
+    }
+    /// A recorder never pauses and looks at nothing but the event.
+    fn steps_in_batches(&self) -> bool {
+        true
     }
 }

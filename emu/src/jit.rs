@@ -1,28 +1,52 @@
 //! Native code for hot blocks: the block compiler of the fast loop, on Cranelift.
 //!
 //! A block ([`crate::block`]) that the fast loop has entered whole [`Options::jit_threshold`]
-//! times is translated, with the blocks it leads to (a region of at most `REGION_WORDS` words,
-//! `REGION_DEPTH` levels of blocks after the entry's), into one native function over a
-//! [`State`] the loop fills for the call: pointers to the Am2901's RAM and Q
-//! (`FastAlu::words_mut_32`), the angle sums and K registers, the angle counters, the
-//! scratchpad, the step former's latches, the table sockets and the Am2910's stack, and by value
-//! the status register, the table data register, the single pipeline stage, `table_busy`, the
-//! live bits, the Am2910's register and stack pointer. The function executes the words one by one as
-//! `Core::datapath` does, its guards as the loop does (the case from the status before the
-//! guard's edge and the register, the register action after the datapath), the blocks' ends as
-//! the loop or the Am2910 would (static next addresses, four-case choices, stack actions, a
-//! register value compared with the values the program loads), and loops back to its entry
-//! while the budget holds another pass. It returns to the loop at a strobe, at a next address
-//! it does not compile (an idle or marked word, a word of the full step, a stack value), at the
-//! end of the budget, and before any Am2910 edge that would raise a data-sheet event. Marks,
-//! idles, faults, strobes, host calls and traces stay in Rust.
+//! times is translated into one native function together with every block the run has used
+//! (the *warm* blocks: entered at least a 256th as often, `WARM`), at most `REGION_WORDS`
+//! words. The function is a graph, not a tree: each block is in it once, and its guards, its
+//! end and the Am2910's next addresses jump between them (static addresses, four-case
+//! choices, the register's values the program loads, and a return's address through one jump
+//! table over the program's return points). So one function holds a whole tracking iteration
+//! and runs on from iteration to iteration:
+//!
+//! - the timer's tick edges are clocked between blocks (a block that reads `TICK` or
+//!   acknowledges it must end by the next edge, else the fast loop runs it);
+//! - an idle word that has looped on itself `LATENCY + 1` times moves the cycle count to the
+//!   next tick edge, as the fast loop does;
+//! - the mark events of the words it runs are appended to a buffer the fast loop hands over;
+//! - a strobe clocks through a callback (`State::strobe`: the counters, the angle sums and
+//!   conditions, the event kept for the host) when the host takes its steps in batches
+//!   (`Host::steps_in_batches`); for other hosts the function returns at each strobe.
+//!
+//! It returns to the loop at the end of the budget, when a buffer is full, at a word of the
+//! full step, before any Am2910 edge that would raise a data-sheet event, and at a block no
+//! function of the machine holds. A function can be entered at any of its blocks
+//! (`State::entry`), and where it leaves for a block another function of the machine holds, it
+//! goes on in that one with a tail call: the functions a run compiles later (for the paths it
+//! takes later: the other half of a circle, a switch's rarer region) hold only the blocks the
+//! earlier ones do not.
+//!
+//! The function works on a [`State`] the loop fills for the call: pointers to the Am2901's RAM
+//! and Q (`FastAlu::words_mut_32`), the angle sums and K registers, the angle counters, the
+//! scratchpad, the step former's latches, the table sockets, the Am2910's stack and the
+//! machine's functions, and by value the status register, the table data register, the single
+//! pipeline stage, `table_busy`, the live bits, the Am2910's register and stack pointer, the
+//! next tick edge. It executes the words one by one as `Core::datapath` does, its guards as
+//! the loop does (the case from the status before the guard's edge and the register, the
+//! register action after the datapath). Faults, host calls other than the strobes, and traces
+//! stay in Rust.
 //!
 //! Everything about the words is a constant of the code: the Am2901 control (the function's
-//! formulas are `FastAlu::evaluate_in`'s, with its selection masks folded), D, the shift
-//! linkage, the condition's truth table, the lookup's index adder (`fast::table_index`, its
-//! reduction modulo the turn included), the step former's tables, the guard's four cases. The
-//! table pipeline is followed at compile time after the block's first lookup (which stage
-//! holds a lookup, how many clocks keep it busy), so a table word costs a load and a few moves.
+//! formulas are `FastAlu::evaluate_in`'s, with its selection masks folded, and only F where no
+//! one reads the word's flags), D, the shift linkage, the condition's truth table, the lookup's
+//! index adder (`fast::table_index`, its reduction modulo the turn included), the step
+//! former's tables, the guard's four cases. The table pipeline is followed at compile time
+//! after a block's first lookup (which stage holds a lookup, how many clocks keep it busy), so
+//! a table word costs a load and a few moves.
+//!
+//! Cranelift compiles without its optimizer (`opt_level = none`): on the suite, compiling is
+//! most of what a job's first run of a path costs, and the optimizer doubled it for less than
+//! a fifth of the code's speed.
 //!
 //! Only the 32-bit board with the single-stage pipeline (table latency 2) is compiled; other
 //! configurations keep the interpreter. Machines of the same program (the same decoded words,
@@ -94,16 +118,84 @@ pub(crate) struct State {
     pub depth: u32,
     /// Its stack (`MAX_STACK_DEPTH` words; the first `sp` hold values).
     pub stack: *mut u16,
-    /// Cycles the call may run (to the end of the fast loop's segment); it enters a block only
+    /// Cycles the call may run (to the end of the fast loop's stretch); it enters a block only
     /// when the budget holds all of it.
     pub budget: u64,
     /// Out: the cycles the call ran.
     pub done: u64,
+    /// In and out: the cycle, counted from the call's first, at whose edge the timer ticks next
+    /// (`i64::MAX` without a period); the code sets the `TICK` input at each tick edge it passes
+    /// and moves this on by the period.
+    pub tick: u64,
+    /// The timer's period in cycles (0: none).
+    pub period: u64,
+    /// In and out: the marked address whose word executed last (`mark::OUTSIDE` if none): the
+    /// code records the mark events of the words it runs through [`State::mark`].
+    pub inside: u32,
+    /// The host takes its step events in batches (`Host::steps_in_batches`): the code clocks
+    /// each strobe through [`State::strobe`] and goes on; else it returns at a strobe.
+    pub batch: u32,
+    /// The address of the block the call starts at: one of the function's blocks
+    /// ([`Compiled::sites`]), whose budget and mark events the fast loop has seen to.
+    pub entry: u32,
+    /// The machine's functions by block address, as code pointers (0: none,
+    /// `Jit::entries`): where the code leaves for a block another function holds, it goes on
+    /// there with a tail call.
+    pub functions: *const usize,
+    /// The call's [`Callbacks`] (set by [`Compiled::call`]).
+    pub hooks: *mut core::ffi::c_void,
+    /// `strobe_hook` (set by [`Compiled::call`]).
+    pub strobe: usize,
+    /// The mark events' buffer (set by [`Compiled::call`]): the code appends the events of the
+    /// words it runs at `marks_len`, below `marks_cap`.
+    pub marks: *mut crate::mark::MarkEvent,
+    /// In and out: the events in `marks`.
+    pub marks_len: u64,
+    /// The room in `marks`.
+    pub marks_cap: u64,
+    /// The cycle of the call's first word (the mark events' cycles count from power-on).
+    pub start: u64,
 }
+
+/// What compiled code calls back into the fast loop for, during a call.
+pub(crate) trait Callbacks {
+    /// Clocks the strobe of the word executing in cycle `cycle` (from the call's first), after
+    /// `marks` mark events of the call: the step latch loads (its word into `latch_word`), the
+    /// counters count, the angle sums follow, the event is kept for the host. Returns the angle
+    /// unit's live bits, with bit [`FULL_SHIFT`] set when the call should return (its buffer
+    /// is full).
+    fn strobe(&mut self, cycle: u64, latch_word: &mut u32, marks: usize) -> u32;
+}
+
+/// The bit of a callback's answer that asks the code to return to the fast loop.
+pub(crate) const FULL_SHIFT: u32 = 31;
+
+/// `State::strobe`: the call's [`Callbacks::strobe`].
+///
+/// # Safety
+/// `state` is the state of a running [`Compiled::call`], whose `hooks` points at that call's
+/// `&mut dyn Callbacks`.
+unsafe extern "C" fn strobe_hook(state: *mut State, cycle: u64) -> u32 {
+    // SAFETY: the compiled code passes the state of its call (the caller's contract), alive
+    // and not otherwise used while the code waits for this; `hooks` is the call's callbacks,
+    // borrowed by `Compiled::call` for the call.
+    unsafe {
+        let state = &mut *state;
+        let hooks = &mut **state.hooks.cast::<&mut dyn Callbacks>();
+        hooks.strobe(cycle, &mut state.latch_word, state.marks_len as usize)
+    }
+}
+
+/// The room for mark events a call gets: the code returns when it has less than two left (the
+/// most one word records).
+const MARK_ROOM: usize = 512;
 
 /// A compiled block: `State` in, the outcome packed ([`left`], [`strobed`], [`address`],
 /// [`pass`]), the cycles executed in `State::done`.
-type BlockFn = unsafe extern "C" fn(*mut State) -> u64;
+/// The module's way in from Rust: calls the function at its second argument (in Cranelift's
+/// tail calling convention, so that functions go on in each other with tail calls) on the
+/// state.
+type EnterFn = unsafe extern "C" fn(*mut State, *const u8) -> u64;
 
 /// The code left the block (or the blocks compiled after it) at a word whose next address is
 /// [`address`]; the Am2910 has run, the fast loop goes on there.
@@ -128,14 +220,30 @@ const PASS: u64 = 1 << 8;
 const LEFT: u64 = 1 << 9;
 const STROBE: u64 = 1 << 10;
 const END: u64 = 1 << 11;
+const NOT_ENTERED: u64 = 1 << 12;
+/// With [`LEFT`]: the code left for a block no function of the machine holds (the fast loop
+/// runs it; the bit tells a reader of the outcome why).
+const CHAIN: u64 = 1 << 13;
+
+/// With [`left`]: the call's entry is not a block of the function; nothing ran.
+pub(crate) fn not_entered(outcome: u64) -> bool {
+    outcome & NOT_ENTERED != 0
+}
 
 /// A compiled block ready to call.
 #[derive(Clone, Copy)]
 pub(crate) struct Compiled {
-    code: BlockFn,
+    /// The function (tail calling convention: [`EnterFn`] calls it).
+    code: *const u8,
+    /// The module's trampoline.
+    enter: EnterFn,
     /// The block reads the step latch (`State::latch_word` must be filled).
     pub reads_steps: bool,
 }
+
+// SAFETY: `code` points into a module that `Shared` owns and frees only when no machine holds
+// it (see `Code`'s drop); the pointer is only called, by the machine that holds it.
+unsafe impl Send for Compiled {}
 
 impl Compiled {
     /// Runs the block on `state`.
@@ -144,7 +252,39 @@ impl Compiled {
     /// of the sizes [`State`] documents, the sockets of the tables this block was compiled with)
     /// and takes the scalars back afterwards.
     #[inline]
-    pub(crate) fn call(&self, state: &mut State) -> u64 {
+    ///
+    ///
+    /// The mark events of the words the code runs are appended to `events`.
+    pub(crate) fn call(
+        &self,
+        state: &mut State,
+        hooks: &mut dyn Callbacks,
+        events: &mut Vec<crate::mark::MarkEvent>,
+    ) -> u64 {
+        let mut hooks = hooks;
+        state.hooks = (&raw mut hooks).cast();
+        state.strobe = strobe_hook as *const () as usize;
+        events.reserve(MARK_ROOM);
+        state.marks = events.as_mut_ptr();
+        state.marks_len = events.len() as u64;
+        state.marks_cap = events.capacity() as u64;
+        // SAFETY: as below, for the function and those it goes on in (the machine's, through
+        // `State::functions`).
+        let outcome = unsafe { Self::run(self.enter, self.code, state) };
+        debug_assert!(state.marks_len <= state.marks_cap, "the mark events' room");
+        // SAFETY: the code wrote whole events (each field of a `MarkEvent`, a valid `MarkKind`)
+        // into the slots from the old length up to `marks_len`, within the capacity `events`
+        // has (`marks_cap`), and nothing else touched `events` meanwhile.
+        unsafe { events.set_len(state.marks_len as usize) };
+        outcome
+    }
+
+    /// One function's run on `state`.
+    ///
+    /// # Safety
+    /// `code` is a function of the machine's [`Jit`], and `state` is filled as [`Self::call`]
+    /// requires.
+    unsafe fn run(enter: EnterFn, code: *const u8, state: &mut State) -> u64 {
         // SAFETY: `code` was compiled by `Code::compile` for this machine's words (the key of
         // its `Shared` is all of them) and stays alive while the machine's `Jit` holds that
         // `Shared` (`Jit::clear` drops the local copies with it, and the caller got this copy
@@ -154,8 +294,9 @@ impl Compiled {
         // only at indexes the code masks or proves in range (registers and joints are constants
         // below 16 and 6, the scratchpad index is `imm & 0xFF`, a lookup index is reduced
         // modulo the turn, which is every loaded table's length, `Machine::set_table`; a
-        // socket's pointer is read only for a table the key says is loaded).
-        unsafe { (self.code)(state) }
+        // socket's pointer is read only for a table the key says is loaded; the functions it
+        // goes on in are the machine's, from the same module).
+        unsafe { enter(state, code) }
     }
 }
 
@@ -178,6 +319,8 @@ struct Code {
     fctx: FunctionBuilderContext,
     /// Per address: the compiled block there, or `Err` when it cannot be compiled.
     compiled: Box<[Option<Result<Compiled, ()>>]>,
+    /// The module's [`EnterFn`], made with its first function.
+    enter: Option<EnterFn>,
 }
 
 impl Drop for Code {
@@ -214,6 +357,7 @@ fn shared_for(key: Vec<u8>) -> Option<Arc<Shared>> {
             ctx: cranelift_codegen::Context::new(),
             fctx: FunctionBuilderContext::new(),
             compiled: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
+            enter: None,
         }),
     });
     if recent.len() >= RECENT_PROGRAMS {
@@ -324,10 +468,14 @@ pub(crate) struct Jit {
     shared: Option<Arc<Shared>>,
     /// Per address: the compiled block there, as far as this machine knows.
     local: Box<[Option<Compiled>]>,
+    /// The same as code pointers (0: none), for compiled code that goes on in another function.
+    entries: Box<[usize]>,
     /// Per address: whole entries of the block there so far ([`NEVER`] when it cannot be
     /// compiled).
     hits: Box<[u32]>,
     threshold: u32,
+    /// Functions this machine runs (compiled here or found).
+    functions: u32,
     /// Counts per turn.
     turn: u32,
     /// Blocks this machine compiled itself (not found compiled by another machine).
@@ -345,6 +493,11 @@ const SHARED_PROBE: u32 = 16;
 
 /// `Jit::hits`: never compiled.
 const NEVER: u32 = u32::MAX;
+
+/// A function holds the blocks entered at least `1 / WARM` as often as its entry block when it
+/// is compiled: the code the run has used; the others stay with the fast loop until one of
+/// them becomes hot itself.
+const WARM: u64 = 256;
 
 impl core::fmt::Debug for Jit {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -369,8 +522,10 @@ impl Jit {
         Some(Jit {
             shared: None,
             local: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
+            entries: vec![0; MICROSTORE_WORDS].into_boxed_slice(),
             hits: vec![0; MICROSTORE_WORDS].into_boxed_slice(),
             threshold,
+            functions: 0,
             turn,
             blocks_compiled: 0,
             calls: 0,
@@ -383,7 +538,9 @@ impl Jit {
     /// for the machine's words as they are now.
     pub(crate) fn clear(&mut self) {
         self.local.fill(None);
+        self.entries.fill(0);
         self.hits.fill(0);
+        self.functions = 0;
         self.shared = None;
     }
 
@@ -406,12 +563,46 @@ impl Jit {
             return None;
         }
         *hits += 1;
-        // Early, a block may find its code compiled by another machine of the same program;
-        // it compiles once it is hot.
-        if *hits != SHARED_PROBE && *hits < self.threshold {
+        // A block looks for code another machine of the same program compiled from its 16th
+        // entry on, at every power of two; it compiles once it is hot.
+        let probe = *hits >= SHARED_PROBE && hits.is_power_of_two();
+        if !probe && *hits < self.hot() {
             return None;
         }
         self.compile_at(a, words, program)
+    }
+
+    /// The machine's functions by the address of their blocks, as code pointers (0: none), for
+    /// `State::functions`.
+    pub(crate) fn entries(&self) -> *const usize {
+        self.entries.as_ptr()
+    }
+
+    /// Holds `c` for the block at `a`.
+    fn hold(&mut self, a: usize, c: Compiled) {
+        self.local[a] = Some(c);
+        self.entries[a] = c.code as usize;
+    }
+
+    /// The block at `address` runs interpreted from now on (its function does not hold it).
+    #[cold]
+    pub(crate) fn forget(&mut self, address: usize) {
+        let a = address & (MICROSTORE_WORDS - 1);
+        self.local[a] = None;
+        self.entries[a] = 0;
+        self.hits[a] = NEVER;
+    }
+
+    /// Whole entries that make a block hot: the threshold for the machine's first function;
+    /// an eighth of it once the machine runs compiled code, whose functions leave for the blocks
+    /// that were cold when they were compiled (a rarer path, the other half of a circle): the
+    /// function of such a block holds the code the run has used by then.
+    fn hot(&self) -> u32 {
+        if self.functions == 0 {
+            self.threshold
+        } else {
+            (self.threshold / 8).max(1)
+        }
     }
 
     #[cold]
@@ -426,23 +617,68 @@ impl Jit {
                 self.shared = shared_for(program_key(program, self.turn));
             }
             let shared = self.shared.as_ref()?;
-            let mut code = shared.inner.lock().unwrap_or_else(PoisonError::into_inner);
+            // No machine waits for another's compile: it runs on interpreted and looks again
+            // (a probe at its next power of two, a hot block at its next entry).
+            let mut code = match shared.inner.try_lock() {
+                Ok(code) => code,
+                Err(std::sync::TryLockError::Poisoned(p)) => p.into_inner(),
+                Err(std::sync::TryLockError::WouldBlock) => return None,
+            };
             match code.compiled[a] {
-                Some(found) => found.ok(),
-                None if self.hits[a] < self.threshold => return None,
+                Some(found) => {
+                    // Code another machine compiled: this machine takes every function there
+                    // is for its blocks (a function runs from any of them, and goes on in the
+                    // others).
+                    for (t, c) in code.compiled.iter().enumerate() {
+                        if let (None, Some(Ok(c))) = (self.local[t], c) {
+                            self.local[t] = Some(*c);
+                            self.entries[t] = c.code as usize;
+                        }
+                    }
+                    found.ok()
+                }
+                None if self.hits[a] < self.hot() => return None,
                 None => {
                     let started = std::time::Instant::now();
-                    let made = code.compile(words, program, self.turn);
+                    // The blocks this machine has entered at least 1/WARM as often as this
+                    // one go into its function (with the idle words, which stay NEVER).
+                    let root = u64::from(self.hits[a]);
+                    let warm: Vec<bool> = self
+                        .hits
+                        .iter()
+                        .zip(self.local.iter())
+                        .enumerate()
+                        .map(|(t, (&h, f))| {
+                            t == a || (f.is_none() && (h == NEVER || u64::from(h) * WARM >= root))
+                        })
+                        .collect();
+                    let made = code.compile(words, program, &warm, self.turn);
                     self.compile_time += started.elapsed();
-                    code.compiled[a] = Some(made.ok_or(()));
-                    self.blocks_compiled += u64::from(made.is_some());
-                    made
+                    match made {
+                        Some((c, sites)) => {
+                            // The function runs from any of its blocks: each address finds the
+                            // newest function that holds it.
+                            for t in sites {
+                                let t = usize::from(t) & (MICROSTORE_WORDS - 1);
+                                code.compiled[t] = Some(Ok(c));
+                                self.local[t] = Some(c);
+                                self.entries[t] = c.code as usize;
+                            }
+                            self.blocks_compiled += 1;
+                            Some(c)
+                        }
+                        None => {
+                            code.compiled[a] = Some(Err(()));
+                            None
+                        }
+                    }
                 }
             }
         };
         match found {
             Some(c) => {
-                self.local[a] = Some(c);
+                self.hold(a, c);
+                self.functions += 1;
                 self.calls += 1;
                 Some(c)
             }
@@ -457,53 +693,107 @@ impl Jit {
 impl Code {
     /// Compiles one block (and the blocks it leads to); `None` when Cranelift refuses it (the
     /// block stays interpreted).
-    fn compile(&mut self, words: &[Op], program: &Program<'_>, turn: u32) -> Option<Compiled> {
+    fn compile(
+        &mut self,
+        words: &[Op],
+        program: &Program<'_>,
+        warm: &[bool],
+        turn: u32,
+    ) -> Option<(Compiled, Vec<u16>)> {
+        let enter = match self.enter {
+            Some(e) => e,
+            None => {
+                let e = self.trampoline()?;
+                self.enter = Some(e);
+                e
+            }
+        };
         let module = self.module.as_mut()?;
         let ptr = module.target_config().pointer_type();
         self.ctx.clear();
-        let mut sig = module.make_signature();
-        sig.params.push(AbiParam::new(ptr));
-        sig.returns.push(AbiParam::new(types::I64));
+        let sig = tail_signature(ptr);
         let id = module
             .declare_anonymous_function(&sig)
             .map_err(|_| ())
             .ok()?;
         self.ctx.func.signature = sig;
         self.ctx.func.name = UserFuncName::user(0, id.as_u32());
+        let sites;
         {
             let frontend = module.target_config();
             let b = FunctionBuilder::new(&mut self.ctx.func, &mut self.fctx);
-            let first = words.first()?;
-            let marked = first.touches & touch::MARK != 0;
-            Emitter::new(
-                b,
-                ptr,
-                turn,
-                program,
-                first.address,
-                words.len() as u64,
-                marked,
-            )
-            .function(words, frontend);
+            words.first()?;
+            let e = Emitter::new(b, ptr, turn, program, warm, frontend.default_call_conv);
+            sites = e.function(words, frontend);
         }
         let defined = module.define_function(id, &mut self.ctx);
         module.clear_context(&mut self.ctx);
         defined.ok()?;
         module.finalize_definitions().ok()?;
         let code = module.get_finalized_function(id);
-        // SAFETY: `code` is the entry of the function just defined with signature `sig`:
-        // one pointer argument and an i64 result in the host's default calling convention,
-        // which is `extern "C"`'s.
-        let code = unsafe { core::mem::transmute::<*const u8, BlockFn>(code) };
         // The latch word is formed for the call when any word of the program reads it.
         let reads_steps = program.ops.iter().any(|op| op.dsrc == DSource::STEPS);
-        Some(Compiled { code, reads_steps })
+        Some((
+            Compiled {
+                code,
+                enter,
+                reads_steps,
+            },
+            sites,
+        ))
     }
+
+    /// The module's [`EnterFn`]: a function in the host's calling convention that calls its
+    /// second argument (a function of [`tail_signature`]) on its first and returns the result.
+    fn trampoline(&mut self) -> Option<EnterFn> {
+        let module = self.module.as_mut()?;
+        let ptr = module.target_config().pointer_type();
+        self.ctx.clear();
+        let mut sig = module.make_signature();
+        sig.params.push(AbiParam::new(ptr));
+        sig.params.push(AbiParam::new(ptr));
+        sig.returns.push(AbiParam::new(types::I64));
+        let id = module.declare_anonymous_function(&sig).ok()?;
+        self.ctx.func.signature = sig;
+        self.ctx.func.name = UserFuncName::user(0, id.as_u32());
+        {
+            let frontend = module.target_config();
+            let mut b = FunctionBuilder::new(&mut self.ctx.func, &mut self.fctx);
+            let block = b.create_block();
+            b.append_block_params_for_function_params(block);
+            b.switch_to_block(block);
+            b.seal_block(block);
+            let (state, code) = (b.block_params(block)[0], b.block_params(block)[1]);
+            let callee = b.import_signature(tail_signature(ptr));
+            let call = b.ins().call_indirect(callee, code, &[state]);
+            let outcome = b.inst_results(call)[0];
+            b.ins().return_(&[outcome]);
+            b.finalize(frontend);
+        }
+        let defined = module.define_function(id, &mut self.ctx);
+        module.clear_context(&mut self.ctx);
+        defined.ok()?;
+        module.finalize_definitions().ok()?;
+        let code = module.get_finalized_function(id);
+        // SAFETY: `code` is the entry of the function just defined with signature `sig`: two
+        // pointer arguments and an i64 result in the host's default calling convention, which
+        // is `extern "C"`'s.
+        Some(unsafe { core::mem::transmute::<*const u8, EnterFn>(code) })
+    }
+}
+
+/// The signature of a compiled function: the state in, the outcome out, in Cranelift's tail
+/// calling convention (a function goes on in another with `return_call_indirect`).
+fn tail_signature(ptr: types::Type) -> cranelift_codegen::ir::Signature {
+    let mut sig = cranelift_codegen::ir::Signature::new(cranelift_codegen::isa::CallConv::Tail);
+    sig.params.push(AbiParam::new(ptr));
+    sig.returns.push(AbiParam::new(types::I64));
+    sig
 }
 
 fn new_module() -> Option<JITModule> {
     let mut flags = settings::builder();
-    flags.set("opt_level", "speed").ok()?;
+    flags.set("opt_level", "none").ok()?;
     // The verifier costs a good part of the compile time: it checks the IR in builds with debug
     // assertions (the tests, which also run the code against the reference), not in release.
     let verify = if cfg!(debug_assertions) {
@@ -514,6 +804,8 @@ fn new_module() -> Option<JITModule> {
     flags.set("enable_verifier", verify).ok()?;
     flags.set("use_colocated_libcalls", "false").ok()?;
     flags.set("is_pic", "false").ok()?;
+    // Cranelift's tail calls (one function going on in another) need frame pointers.
+    flags.set("preserve_frame_pointers", "true").ok()?;
     let isa = cranelift_native::builder()
         .ok()?
         .finish(settings::Flags::new(flags))
@@ -540,10 +832,14 @@ impl PipeKnown {
     };
 }
 
-/// The most words one function holds (the entry block and the blocks compiled into it after
-/// its guards and its end), and how deep blocks are nested in it.
-const REGION_WORDS: usize = 128;
-const REGION_DEPTH: u32 = 2;
+/// The most distinct words one function holds: every block the entry's leads to, each once,
+/// as far as the compiler can follow them (the whole tracking loop of a microprogram, from one
+/// timer tick through its strobe and its return to the next).
+const REGION_WORDS: usize = 2048;
+
+/// The table latency the compiled code is for (`supported`): an idle word's state is a fixed
+/// point after `LATENCY + 1` executions in a row (`block::idles`).
+const LATENCY: u32 = 2;
 
 /// What the compiler needs of the machine to compile the blocks that follow a block.
 pub(crate) struct Program<'p> {
@@ -554,28 +850,55 @@ pub(crate) struct Program<'p> {
     /// The values the program loads the Am2910's register with (its words' D where Table I or
     /// `rld` loads it), when there are at most four.
     pub register_loads: Vec<u16>,
+    /// The addresses the program's pushes put on the Am2910's stack (the word after each word
+    /// that can push), when there are at most 256: where a return can go.
+    pub return_points: Vec<u16>,
+    /// Some word is marked (the code tracks the marks only then).
+    pub marked: bool,
 }
 
 impl<'p> Program<'p> {
     /// The program of a machine's words and sockets.
     pub(crate) fn new(ops: &'p [Op; MICROSTORE_WORDS], loaded: [bool; 16]) -> Program<'p> {
         let mut register_loads = Vec::new();
-        for op in ops.iter() {
-            let loads = op.touches & touch::UNPROGRAMMED == 0
-                && op.actions.iter().any(|&a| a >> 5 == crate::exec::REG_LOAD);
+        let mut return_points = Vec::new();
+        let mut marked = false;
+        for (address, op) in ops.iter().enumerate() {
+            if op.touches & touch::UNPROGRAMMED != 0 {
+                continue;
+            }
+            marked |= op.touches & touch::MARK != 0;
+            let loads = op.actions.iter().any(|&a| a >> 5 == crate::exec::REG_LOAD);
             if loads && !register_loads.contains(&op.seq_d) {
                 register_loads.push(op.seq_d);
+            }
+            let pushes = op.actions.iter().any(|&a| (a >> 3) & 3 == ST_PUSH);
+            let upc = (address as u16 + 1) & ADDRESS_MASK;
+            if pushes && !return_points.contains(&upc) {
+                return_points.push(upc);
             }
         }
         if register_loads.len() > 4 {
             register_loads.clear();
         }
+        if return_points.len() > 256 {
+            return_points.clear();
+        }
         Program {
             ops,
             loaded,
             register_loads,
+            return_points,
+            marked,
         }
     }
+}
+
+/// A block of the function: where transfers to it check the budget, and its words.
+#[derive(Clone, Copy)]
+struct Site {
+    check: cranelift_codegen::ir::Block,
+    body: cranelift_codegen::ir::Block,
 }
 
 /// The IR of one block and the blocks it leads to.
@@ -595,31 +918,61 @@ struct Emitter<'f, 'p> {
     reg: Variable,
     /// The Am2910's stack pointer.
     sp: Variable,
-    /// Cycles executed before the loop header was last entered.
+    /// Cycles executed before the current block.
     base: Variable,
+    /// `State::tick`: the next tick edge, from the call's first cycle.
+    tick: Variable,
+    /// Executions in a row of an idle word that looped on itself (the fast loop's `idle_loops`).
+    idle: Variable,
+    /// `State::inside`.
+    inside: Variable,
     pipe: PipeKnown,
     exit: cranelift_codegen::ir::Block,
-    header: cranelift_codegen::ir::Block,
-    /// The entry block's address and length: a transfer back to it loops.
-    root: u16,
-    root_len: u64,
-    /// The entry block is a marked word.
-    root_marked: bool,
+    /// The blocks compiled into the function by entry address, and those still to emit.
+    sites: std::collections::HashMap<u16, Site>,
+    queue: Vec<(u16, Vec<Op>)>,
+    /// The address of the block being emitted when it is an idle word.
+    idle_word: Option<u16>,
+    /// The block of the returns and its targets ([`Self::returns`]).
+    dispatch: Option<(
+        cranelift_codegen::ir::Block,
+        Vec<(u16, cranelift_codegen::ir::Block)>,
+    )>,
+    strobe_sig: cranelift_codegen::ir::SigRef,
     program: &'p Program<'p>,
+    /// By address: a block there may go into the function (see [`WARM`]).
+    warm: &'p [bool],
+    /// The addresses of the function's blocks, when it is done.
+    addresses: Vec<u16>,
+    /// Back to the fast loop before the block at its parameter's address (the budget does not
+    /// hold it, or the next tick edge comes before its end).
+    out: cranelift_codegen::ir::Block,
+    /// The block of [`Self::chain_to`].
+    chain: cranelift_codegen::ir::Block,
+    /// The signature of the functions ([`tail_signature`]).
+    tail_sig: cranelift_codegen::ir::SigRef,
+    /// By address: the word there may execute right after a marked word, so that its mark
+    /// events depend on where the code came from.
+    after_mark: Vec<bool>,
     /// Words emitted so far.
     emitted: usize,
 }
 
-/// Memory that the call does not change: sums, K, counters, sockets, the tables, the budget.
-/// Its loads are pure for Cranelift (`can_move`: every address the code forms is valid on every
-/// path, the sockets it reads being loaded by the program's key), so repeated loads of a
-/// socket's pointer or a sum merge and unused ones go (15% fewer host instructions per cycle on
-/// `uemu bench`).
+/// Memory that the call does not change: K, the sockets, the tables, the budget. Its loads are
+/// pure for Cranelift (`can_move`: every address the code forms is valid on every path, the
+/// sockets it reads being loaded by the program's key), so repeated loads of a socket's
+/// pointer merge and unused ones go (15% fewer host instructions per cycle on `uemu bench`).
 fn fixed() -> MemFlagsData {
     MemFlagsData::trusted().with_readonly().with_can_move()
 }
 
 fn mem() -> MemFlagsData {
+    MemFlagsData::trusted()
+}
+
+/// Memory that the strobe callback changes (the angle counters and sums): plain loads, which
+/// Cranelift may merge between calls (and the code's stores), not across them.
+fn moving() -> MemFlagsData {
     MemFlagsData::trusted()
 }
 
@@ -629,9 +982,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         ptr: types::Type,
         turn: u32,
         program: &'p Program<'p>,
-        root: u16,
-        root_len: u64,
-        root_marked: bool,
+        warm: &'p [bool],
+        call_conv: cranelift_codegen::isa::CallConv,
     ) -> Emitter<'f, 'p> {
         let entry = b.create_block();
         b.append_block_params_for_function_params(entry);
@@ -646,8 +998,15 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let reg = b.declare_var(types::I32);
         let sp = b.declare_var(types::I32);
         let base = b.declare_var(types::I64);
+        let tick = b.declare_var(types::I64);
+        let idle = b.declare_var(types::I32);
+        let inside = b.declare_var(types::I32);
         let exit = b.create_block();
-        let header = b.create_block();
+        let out = b.create_block();
+        b.append_block_param(out, types::I32);
+        let chain = b.create_block();
+        b.append_block_param(chain, types::I32);
+        let tail_sig = b.import_signature(tail_signature(ptr));
         let ram_ptr = b
             .ins()
             .load(ptr, fixed(), st, offset_of!(State, ram) as i32);
@@ -655,6 +1014,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let budget = b
             .ins()
             .load(types::I64, fixed(), st, offset_of!(State, budget) as i32);
+        let mut strobe = cranelift_codegen::ir::Signature::new(call_conv);
+        strobe.params.push(AbiParam::new(ptr));
+        strobe.params.push(AbiParam::new(types::I64));
+        strobe.returns.push(AbiParam::new(types::I32));
+        let strobe_sig = b.import_signature(strobe);
         Emitter {
             b,
             ptr,
@@ -671,13 +1035,23 @@ impl<'f, 'p> Emitter<'f, 'p> {
             reg,
             sp,
             base,
+            tick,
+            idle,
+            inside,
             pipe: PipeKnown::UNKNOWN,
             exit,
-            header,
-            root,
-            root_len,
-            root_marked,
+            sites: std::collections::HashMap::new(),
+            queue: Vec::new(),
+            idle_word: None,
+            dispatch: None,
+            strobe_sig,
             program,
+            warm,
+            addresses: Vec::new(),
+            out,
+            chain,
+            tail_sig,
+            after_mark: after_marks(program),
             emitted: 0,
         }
     }
@@ -707,7 +1081,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The 32-bit scalars of `State` held in variables for the call, with their offsets: loaded
     /// at the entry, stored at the exit.
-    fn scalars(&self) -> [(Variable, usize); 6] {
+    fn scalars(&self) -> [(Variable, usize); 7] {
         [
             (self.sr, offset_of!(State, sr)),
             (self.data, offset_of!(State, data)),
@@ -715,42 +1089,311 @@ impl<'f, 'p> Emitter<'f, 'p> {
             (self.live, offset_of!(State, live)),
             (self.reg, offset_of!(State, reg)),
             (self.sp, offset_of!(State, sp)),
+            (self.inside, offset_of!(State, inside)),
         ]
     }
 
-    /// The whole function: entry loads, the loop header, the blocks, the exit block.
-    fn function(mut self, words: &[Op], frontend: cranelift_codegen::isa::TargetFrontendConfig) {
+    /// The whole function: entry loads, the entry block's words, every block they lead to, the
+    /// exit block.
+    fn function(
+        mut self,
+        words: &[Op],
+        frontend: cranelift_codegen::isa::TargetFrontendConfig,
+    ) -> Vec<u16> {
         for (var, off) in self.scalars() {
             let v = self.field(types::I32, off);
             self.b.def_var(var, v);
         }
-        let sole = self.field(types::I64, offset_of!(State, sole));
-        self.b.def_var(self.sole, sole);
+        for (var, off) in [
+            (self.sole, offset_of!(State, sole)),
+            (self.tick, offset_of!(State, tick)),
+        ] {
+            let v = self.field(types::I64, off);
+            self.b.def_var(var, v);
+        }
+        // A function that another one's call goes on in (`Compiled::call`) counts on from it.
+        let done = self.field(types::I64, offset_of!(State, done));
+        self.b.def_var(self.base, done);
+        let zero = self.c32(0);
+        self.b.def_var(self.idle, zero);
+        let first = words.first().map_or(0, |w| w.address);
+        // The call starts at any of the function's blocks (`State::entry`), whose budget and
+        // mark events the fast loop has seen to. Every warm block goes in, whether the entry's
+        // leads to it or not: one compile for the code the run has used.
+        self.site(first, words.to_vec());
+        for t in 0..MICROSTORE_WORDS as u16 {
+            if self.warm[usize::from(t)] && !self.sites.contains_key(&t) {
+                if let Some(words) = self.compilable(t) {
+                    self.site(t, words);
+                }
+            }
+        }
+        let start = self.b.create_block();
+        let entry = self.field(types::I32, offset_of!(State, entry));
+        self.b.ins().jump(start, &[]);
+        while let Some((address, words)) = self.queue.pop() {
+            self.block(address, &words);
+        }
+        self.dispatch();
+        self.enter(start);
+        let mut switch = cranelift_frontend::Switch::new();
+        let mut sites: Vec<(u16, Site)> = self.sites.iter().map(|(&a, &s)| (a, s)).collect();
+        sites.sort_by_key(|&(a, _)| a);
+        for &(a, site) in &sites {
+            switch.set_entry(u128::from(a), site.check);
+        }
+        let stranger = self.b.create_block();
+        switch.emit(&mut self.b, entry, stranger);
+        self.enter(stranger);
+        // Not a block of the function: back at once, nothing run.
+        let entry64 = self.b.ins().uextend(types::I64, entry);
+        let code = self.b.ins().ishl_imm_s(entry64, 16);
+        let code = self.b.ins().bor_imm_u(code, (LEFT | NOT_ENTERED) as i64);
         let zero = self.b.ins().iconst(types::I64, 0);
-        self.b.def_var(self.base, zero);
-        self.b.ins().jump(self.header, &[]);
-        self.b.switch_to_block(self.header);
-        self.pipe = PipeKnown::UNKNOWN;
-        self.path(words, 0, 0);
+        self.b
+            .ins()
+            .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(zero)]);
+        self.addresses = sites.iter().map(|&(a, _)| a).collect();
 
-        // The exit: the scalars go back.
+        self.chains();
+        self.b.switch_to_block(self.out);
+        let address = self.b.block_params(self.out)[0];
+        self.leave_to(address, 0, LEFT);
+
+        // The exit: the ticks passed, then the scalars go back.
         let exit = self.exit;
         let outcome = self.b.append_block_param(exit, types::I64);
         let done = self.b.append_block_param(exit, types::I64);
         self.b.switch_to_block(exit);
-        for (var, off) in self.scalars() {
-            let v = self.b.use_var(var);
-            self.set_field(v, off);
-        }
-        let v = self.b.use_var(self.sole);
-        self.set_field(v, offset_of!(State, sole));
-        self.set_field(done, offset_of!(State, done));
+        self.b.def_var(self.base, done);
+        let store = self.b.create_block();
+        self.ticks(store);
+        self.b.switch_to_block(store);
+        self.store_state(done);
         self.b.ins().return_(&[outcome]);
         self.b.seal_all_blocks();
         self.b.finalize(frontend);
+        self.addresses
     }
 
-    /// Leaves the function with `outcome` after `k` more words since the header.
+    /// The words of the block at `address` when it goes into this function: it is there
+    /// already, or it is warm and fits.
+    fn compilable(&self, address: u16) -> Option<Vec<Op>> {
+        let there = self.sites.contains_key(&address);
+        if !there && !self.warm[usize::from(address) & (MICROSTORE_WORDS - 1)] {
+            return None;
+        }
+        inlinable(self.program, address).filter(|w| there || self.emitted + w.len() <= REGION_WORDS)
+    }
+
+    /// The site of the block at `address` (its words `words`), queued for emission when new.
+    fn site(&mut self, address: u16, words: Vec<Op>) -> Site {
+        if let Some(&site) = self.sites.get(&address) {
+            return site;
+        }
+        let site = Site {
+            check: self.b.create_block(),
+            body: self.b.create_block(),
+        };
+        self.emitted += words.len();
+        self.sites.insert(address, site);
+        self.queue.push((address, words));
+        site
+    }
+
+    /// The timer's tick edges up to `base` cycles (the fast loop's segment ends): each sets the
+    /// `TICK` input and restarts an idle word's count; then on at `then`.
+    fn ticks(&mut self, then: cranelift_codegen::ir::Block) {
+        let head = self.b.create_block();
+        let edge = self.b.create_block();
+        self.b.ins().jump(head, &[]);
+        self.b.switch_to_block(head);
+        let base = self.b.use_var(self.base);
+        let tick = self.b.use_var(self.tick);
+        let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
+        self.b.ins().brif(passed, edge, &[], then, &[]);
+        self.enter(edge);
+        let live = self.b.use_var(self.live);
+        let live = self
+            .b
+            .ins()
+            .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
+        self.b.def_var(self.live, live);
+        let zero = self.c32(0);
+        self.b.def_var(self.idle, zero);
+        let period = self.b.ins().load(
+            types::I64,
+            fixed(),
+            self.st,
+            offset_of!(State, period) as i32,
+        );
+        let tick = self.b.ins().iadd(tick, period);
+        self.b.def_var(self.tick, tick);
+        self.b.ins().jump(head, &[]);
+    }
+
+    /// One block of the function: its check (the ticks passed, then the budget must hold it,
+    /// and where a word of it reads the `TICK` input or acknowledges it, the next tick edge may
+    /// come only after its last word), the mark events of entering it, its words.
+    fn block(&mut self, address: u16, words: &[Op]) {
+        let site = self.sites[&address];
+        let len = words.len() as i64;
+        self.b.switch_to_block(site.check);
+        // A tick edge passed (one: a second one in a block shorter than the period moves the
+        // count on at the next check, or at the exit).
+        let base = self.b.use_var(self.base);
+        let tick = self.b.use_var(self.tick);
+        let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
+        let live = self.b.use_var(self.live);
+        let ticked = self
+            .b
+            .ins()
+            .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
+        let live = self.b.ins().select(passed, ticked, live);
+        self.b.def_var(self.live, live);
+        let period = self.b.ins().load(
+            types::I64,
+            fixed(),
+            self.st,
+            offset_of!(State, period) as i32,
+        );
+        let next_tick = self.b.ins().iadd(tick, period);
+        let tick = self.b.ins().select(passed, next_tick, tick);
+        self.b.def_var(self.tick, tick);
+        let idle = self.b.use_var(self.idle);
+        let zero = self.c32(0);
+        let idle = self.b.ins().select(passed, zero, idle);
+        self.b.def_var(self.idle, idle);
+        let left = self.b.ins().isub(self.budget, base);
+        let mut whole = self
+            .b
+            .ins()
+            .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, len);
+        if words.iter().any(reads_tick) {
+            // Its last word's edge comes at the tick edge at the latest.
+            let before = self.b.ins().isub(tick, base);
+            let before = self
+                .b
+                .ins()
+                .icmp_imm_s(IntCC::SignedGreaterThanOrEqual, before, len - 1);
+            whole = self.b.ins().band(whole, before);
+        }
+        let code = self.c32(u32::from(address));
+        self.b
+            .ins()
+            .brif(whole, site.body, &[], self.out, &[BlockArg::Value(code)]);
+
+        self.b.switch_to_block(site.body);
+        let marked = words[0].touches & touch::MARK != 0;
+        if marked || self.after_mark[usize::from(address) & (MICROSTORE_WORDS - 1)] {
+            self.marks(address, marked);
+        }
+        self.pipe = PipeKnown::UNKNOWN;
+        let idle = words.len() == 1 && words[0].touches & extra::IDLE != 0;
+        self.idle_word = idle.then_some(address);
+        self.path(words, 0);
+    }
+
+    /// The mark events of the word at `address` about to execute (`mark::crosses`, then
+    /// `mark::cross` through `State::mark`).
+    fn marks(&mut self, address: u16, marked: bool) {
+        let inside = self.b.use_var(self.inside);
+        let crosses = if marked {
+            self.b
+                .ins()
+                .icmp_imm_u(IntCC::NotEqual, inside, i64::from(address))
+        } else {
+            self.b
+                .ins()
+                .icmp_imm_u(IntCC::NotEqual, inside, i64::from(crate::mark::OUTSIDE))
+        };
+        let cross = self.b.create_block();
+        let on = self.b.create_block();
+        self.b.ins().brif(crosses, cross, &[], on, &[]);
+        self.enter(cross);
+        // Room for two events, else the fast loop records them (it goes on here).
+        let len = self.field(types::I64, offset_of!(State, marks_len));
+        let cap = self.field(types::I64, offset_of!(State, marks_cap));
+        let room = self.b.ins().isub(cap, len);
+        let room = self
+            .b
+            .ins()
+            .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, room, 2);
+        let record = self.b.create_block();
+        let out = self.b.create_block();
+        self.b.ins().brif(room, record, &[], out, &[]);
+        self.enter(out);
+        self.leave(LEFT | u64::from(address) << 16, 0);
+        self.enter(record);
+        let buffer = self.field(self.ptr, offset_of!(State, marks));
+        let base = self.b.use_var(self.base);
+        // The leave of the marked word before, if any (`mark::cross`).
+        let was = self
+            .b
+            .ins()
+            .icmp_imm_u(IntCC::NotEqual, inside, i64::from(crate::mark::OUTSIDE));
+        let leave = self.b.create_block();
+        let after = self.b.create_block();
+        self.b.append_block_param(after, types::I64);
+        self.b
+            .ins()
+            .brif(was, leave, &[], after, &[BlockArg::Value(len)]);
+        self.enter(leave);
+        self.push_mark(buffer, len, inside, base, crate::mark::MarkKind::Leave);
+        let len1 = self.b.ins().iadd_imm_s(len, 1);
+        self.b.ins().jump(after, &[BlockArg::Value(len1)]);
+        self.b.switch_to_block(after);
+        self.b.seal_block(after);
+        let len = self.b.block_params(after)[0];
+        let len = if marked {
+            let here = self.c32(u32::from(address));
+            self.push_mark(buffer, len, here, base, crate::mark::MarkKind::Enter);
+            self.b.ins().iadd_imm_s(len, 1)
+        } else {
+            len
+        };
+        self.set_field(len, offset_of!(State, marks_len));
+        let now = self.c32(if marked {
+            u32::from(address)
+        } else {
+            u32::from(crate::mark::OUTSIDE)
+        });
+        self.b.def_var(self.inside, now);
+        self.b.ins().jump(on, &[]);
+        self.enter(on);
+    }
+
+    /// Writes a mark event into slot `len` of the buffer at `buffer`: the marked `address`
+    /// (an i32), the cycle `base` from the call's first (made absolute by the fast loop's
+    /// start, `State::start`), its kind.
+    fn push_mark(
+        &mut self,
+        buffer: Value,
+        len: Value,
+        address: Value,
+        base: Value,
+        kind: crate::mark::MarkKind,
+    ) {
+        use crate::mark::MarkEvent;
+        let size = core::mem::size_of::<MarkEvent>() as i64;
+        let at = self.b.ins().imul_imm_s(len, size);
+        let at = self.b.ins().iadd(buffer, at);
+        let address16 = self.b.ins().ireduce(types::I16, address);
+        self.b
+            .ins()
+            .store(mem(), address16, at, offset_of!(MarkEvent, address) as i32);
+        let start = self.field(types::I64, offset_of!(State, start));
+        let cycle = self.b.ins().iadd(start, base);
+        self.b
+            .ins()
+            .store(mem(), cycle, at, offset_of!(MarkEvent, cycle) as i32);
+        let kind = self.b.ins().iconst(types::I8, kind as i64);
+        self.b
+            .ins()
+            .store(mem(), kind, at, offset_of!(MarkEvent, kind) as i32);
+    }
+
+    /// Leaves the function with `outcome` after `k` more words of the current block.
     fn leave(&mut self, outcome: u64, k: u64) {
         let base = self.b.use_var(self.base);
         let done = self.b.ins().iadd_imm_s(base, k as i64);
@@ -760,60 +1403,49 @@ impl<'f, 'p> Emitter<'f, 'p> {
             .jump(self.exit, &[BlockArg::Value(code), BlockArg::Value(done)]);
     }
 
-    /// Goes on at `next` after `k` words since the header: back to the header when `next` is
-    /// the entry block and the budget holds it whole, into the block at `next` compiled here
-    /// when there is room and the budget holds it, else back to the fast loop.
-    fn transfer(&mut self, next: u16, k: u64, depth: u32) {
-        if self.root_marked && next == self.root {
-            // The fast loop records a marked word's events at its dispatch: the word runs once
-            // a call (the loop records its leaving when the call went on past it).
-            self.leave(LEFT | u64::from(next) << 16, k);
-            return;
-        }
+    /// Goes on at `next` after `k` words of the current block: into the block at `next`
+    /// compiled in this function (when the budget holds it), else back to the fast loop. An
+    /// idle word that loops on itself counts, and past its fixed point moves the cycle count
+    /// to the next tick edge (or the end of the budget) as the fast loop does.
+    fn transfer(&mut self, next: u16, k: u64) {
         let base = self.b.use_var(self.base);
         let done = self.b.ins().iadd_imm_s(base, k as i64);
-        let left = self.b.ins().isub(self.budget, done);
-        if next == self.root {
-            // Back to the entry block: again when the budget holds it whole.
-            let whole = self.b.ins().icmp_imm_u(
-                IntCC::UnsignedGreaterThanOrEqual,
-                left,
-                self.root_len as i64,
-            );
-            let again = self.b.create_block();
-            let out = self.b.create_block();
-            self.b.ins().brif(whole, again, &[], out, &[]);
-            self.enter(again);
-            self.b.def_var(self.base, done);
-            self.b.ins().jump(self.header, &[]);
-            self.enter(out);
-            self.leave(LEFT | u64::from(next) << 16, k);
-            return;
+        self.b.def_var(self.base, done);
+        if let Some(idle) = self.idle_word {
+            if next == idle {
+                let count = self.b.use_var(self.idle);
+                let count = self.b.ins().iadd_imm_s(count, 1);
+                self.b.def_var(self.idle, count);
+                let fixed_point =
+                    self.b
+                        .ins()
+                        .icmp_imm_u(IntCC::UnsignedGreaterThan, count, i64::from(LATENCY));
+                let tick = self.b.use_var(self.tick);
+                let last = self.b.ins().iadd_imm_s(self.budget, -1);
+                let to = self.b.ins().umin(tick, last);
+                let to = self.b.ins().iadd_imm_s(to, 1);
+                let done = self.b.ins().select(fixed_point, to, done);
+                self.b.def_var(self.base, done);
+            } else {
+                let zero = self.c32(0);
+                self.b.def_var(self.idle, zero);
+            }
         }
-        let inner = if depth < REGION_DEPTH && self.emitted < REGION_WORDS {
-            inlinable(self.program, next).filter(|w| self.emitted + w.len() <= REGION_WORDS)
-        } else {
-            None
-        };
-        let Some(words) = inner else {
-            self.leave(LEFT | u64::from(next) << 16, k);
-            return;
-        };
-        let whole =
-            self.b
-                .ins()
-                .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, words.len() as i64);
-        let go = self.b.create_block();
-        let out = self.b.create_block();
-        self.b.ins().brif(whole, go, &[], out, &[]);
-        self.enter(out);
-        self.leave(LEFT | u64::from(next) << 16, k);
-        self.enter(go);
-        self.path(&words, k, depth + 1);
+        let inner = self.compilable(next);
+        match inner {
+            Some(words) => {
+                let site = self.site(next, words);
+                self.b.ins().jump(site.check, &[]);
+            }
+            None => {
+                let next = self.c32(u32::from(next));
+                self.chain_to(next, 0);
+            }
+        }
     }
 
     /// Goes on at one of the targets of `case` (a value among the constants `targets`).
-    fn transfer_cases(&mut self, case: Value, targets: &[u16], k: u64, depth: u32, strobe: bool) {
+    fn transfer_cases(&mut self, case: Value, targets: &[u16], k: u64, strobe: bool) {
         let mut distinct: Vec<u16> = Vec::new();
         for &t in targets {
             if !distinct.contains(&t) {
@@ -825,38 +1457,83 @@ impl<'f, 'p> Emitter<'f, 'p> {
         for (i, &t) in distinct.iter().enumerate() {
             self.pipe = saved;
             if i + 1 == distinct.len() {
-                self.go(t, k, depth, strobe);
+                self.go(t, k, strobe);
             } else {
-                self.go_when(next, t, k, depth, strobe);
+                self.go_when(next, t, k, strobe);
             }
         }
     }
 
     /// Goes on at `t` ([`go`](Self::go)) when the run-time next address `next` is `t`; the code
     /// after this is the other case's.
-    fn go_when(&mut self, next: Value, t: u16, k: u64, depth: u32, strobe: bool) {
+    fn go_when(&mut self, next: Value, t: u16, k: u64, strobe: bool) {
         let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
         let here = self.b.create_block();
         let other = self.b.create_block();
         self.b.ins().brif(is, here, &[], other, &[]);
         self.enter(here);
-        self.go(t, k, depth, strobe);
+        self.go(t, k, strobe);
         self.enter(other);
     }
 
-    /// After a word that strobed, the fast loop takes over at `next` (it hands the event to
-    /// the host); else [`transfer`](Self::transfer).
-    fn go(&mut self, next: u16, k: u64, depth: u32, strobe: bool) {
+    /// After a word that strobed: for a host that takes its steps in batches the strobe clocks
+    /// through `State::strobe` and the code goes on, else the fast loop takes over at `next`
+    /// (it clocks the strobe and hands the event to the host). Then
+    /// [`transfer`](Self::transfer).
+    fn go(&mut self, next: u16, k: u64, strobe: bool) {
         if strobe {
-            self.leave(LEFT | STROBE | u64::from(next) << 16, k);
-        } else {
-            self.transfer(next, k, depth);
+            let full = self.clock_strobe(k, |e| e.leave(LEFT | STROBE | u64::from(next) << 16, k));
+            let out = self.b.create_block();
+            let on = self.b.create_block();
+            self.b.ins().brif(full, out, &[], on, &[]);
+            self.enter(out);
+            self.leave(LEFT | u64::from(next) << 16, k);
+            self.enter(on);
         }
+        self.transfer(next, k);
     }
 
-    /// One block's words from the current point, `k0` words after the header.
-    fn path(&mut self, words: &[Op], k0: u64, depth: u32) {
-        self.emitted += words.len();
+    /// The strobe of the word `k` words into the block, for a host that takes its steps in
+    /// batches, through `State::strobe` (the code goes on after it); `back` emits the way back
+    /// to the fast loop for the others. Returns the callback's request to return (an i32, 0
+    /// or not).
+    fn clock_strobe(&mut self, k: u64, back: impl FnOnce(&mut Self)) -> Value {
+        let batch = self.b.ins().load(
+            types::I32,
+            fixed(),
+            self.st,
+            offset_of!(State, batch) as i32,
+        );
+        let hooked = self.b.create_block();
+        let other = self.b.create_block();
+        self.b.ins().brif(batch, hooked, &[], other, &[]);
+        self.enter(other);
+        back(self);
+        self.enter(hooked);
+        let base = self.b.use_var(self.base);
+        let cycle = self.b.ins().iadd_imm_s(base, k as i64 - 1);
+        let f = self.pointer(offset_of!(State, strobe));
+        let call = self
+            .b
+            .ins()
+            .call_indirect(self.strobe_sig, f, &[self.st, cycle]);
+        let answer = self.b.inst_results(call)[0];
+        let angles = self
+            .b
+            .ins()
+            .band_imm_s(answer, i64::from(crate::fast::ANGLE_BITS));
+        let live = self.b.use_var(self.live);
+        let live = self
+            .b
+            .ins()
+            .band_imm_s(live, i64::from(!crate::fast::ANGLE_BITS));
+        let live = self.b.ins().bor(live, angles);
+        self.b.def_var(self.live, live);
+        self.b.ins().ushr_imm_s(answer, i64::from(FULL_SHIFT))
+    }
+
+    /// One block's words from the current point, `k0` words into the block.
+    fn path(&mut self, words: &[Op], k0: u64) {
         let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
         for (i, op) in body.iter().enumerate() {
             let sr = self.b.use_var(self.sr);
@@ -883,7 +1560,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.b.ins().brif(follow, stay, &[], off, &[]);
                 self.enter(off);
                 let saved = self.pipe;
-                self.transfer_cases(case, &targets, k0 + i as u64 + 1, depth, false);
+                self.transfer_cases(case, &targets, k0 + i as u64 + 1, false);
                 self.pipe = saved;
                 self.enter(stay);
             } else {
@@ -896,19 +1573,19 @@ impl<'f, 'p> Emitter<'f, 'p> {
         match last.exit {
             Exit::Static(next) => {
                 self.datapath(last, sr);
-                self.go(next, k, depth, strobe);
+                self.go(next, k, strobe);
             }
             Exit::Choice(cases) => {
                 let case = self.case(last, sr);
                 self.datapath(last, sr);
                 self.case_register(last, case);
                 let targets = cases.map(|c| c as u16);
-                self.transfer_cases(case, &targets, k, depth, strobe);
+                self.transfer_cases(case, &targets, k, strobe);
             }
             Exit::Sequencer => {
                 let pass = self.pass(last, sr);
                 self.datapath(last, sr);
-                self.sequencer(last, pass, k, depth, strobe);
+                self.sequencer(last, pass, k, strobe);
             }
         }
     }
@@ -918,7 +1595,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// A case that would raise one of the data sheet's events (a push on the full stack, a pop
     /// or a read of the empty stack) goes back to the fast loop before the sequencer's edge:
     /// the loop runs it, counting the event.
-    fn sequencer(&mut self, last: &Op, pass: Value, k: u64, depth: u32, strobe: bool) {
+    fn sequencer(&mut self, last: &Op, pass: Value, k: u64, strobe: bool) {
         let reg = self.b.use_var(self.reg);
         let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
         let pass32 = self.b.ins().uextend(types::I32, pass);
@@ -951,18 +1628,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let hit = hit.unwrap_or_else(|| unreachable!("an action has a case"));
                 self.b.ins().brif(hit, here, &[], other, &[]);
                 self.enter(here);
-                self.action(last, action, pass, k, depth, strobe);
+                self.action(last, action, pass, k, strobe);
                 self.enter(other);
             } else {
                 self.b.ins().jump(here, &[]);
                 self.enter(here);
-                self.action(last, action, pass, k, depth, strobe);
+                self.action(last, action, pass, k, strobe);
             }
         }
     }
 
     /// One Table I action (packed as in `exec`) of a block's last word.
-    fn action(&mut self, last: &Op, action: u8, pass: Value, k: u64, depth: u32, strobe: bool) {
+    fn action(&mut self, last: &Op, action: u8, pass: Value, k: u64, strobe: bool) {
         let upc = (last.address + 1) & ADDRESS_MASK;
         let sp = self.b.use_var(self.sp);
         let stack_op = (action >> 3) & 3;
@@ -1041,28 +1718,141 @@ impl<'f, 'p> Emitter<'f, 'p> {
             _ => {}
         }
         // The register's value as a next address is most often one the program loads it with
-        // (a subroutine's address for JSRP, a loop's start for JRP): those go on in the code.
-        let candidates = if action & 7 == Y_R && !strobe {
-            self.program.register_loads.clone()
-        } else {
-            Vec::new()
+        // (a subroutine's address for JSRP, a loop's start for JRP), the stack's one a push put
+        // there (a return): those go on in the code.
+        let candidates = match action & 7 {
+            Y_R => self.program.register_loads.clone(),
+            Y_F => self.program.return_points.clone(),
+            _ => Vec::new(),
         };
         match y {
-            Ok(next) => self.go(next, k, depth, strobe),
+            Ok(next) => self.go(next, k, strobe),
             Err(next) if !candidates.is_empty() => {
-                let saved = self.pipe;
-                for &t in &candidates {
-                    self.pipe = saved;
-                    self.go_when(next, t, k, depth, strobe);
+                if strobe {
+                    let full = self.clock_strobe(k, |e| e.leave_to(next, k, LEFT | STROBE));
+                    let out = self.b.create_block();
+                    let on = self.b.create_block();
+                    self.b.ins().brif(full, out, &[], on, &[]);
+                    self.enter(out);
+                    self.leave_to(next, k, LEFT);
+                    self.enter(on);
                 }
-                self.pipe = saved;
-                self.leave_to(next, k, LEFT);
+                // The strobe (if any) has clocked: the candidates go on without it.
+                if action & 7 == Y_F {
+                    let base = self.b.use_var(self.base);
+                    let done = self.b.ins().iadd_imm_s(base, k as i64);
+                    self.b.def_var(self.base, done);
+                    let dispatch = self.returns();
+                    self.b.ins().jump(dispatch, &[BlockArg::Value(next)]);
+                } else {
+                    let saved = self.pipe;
+                    for &t in &candidates {
+                        self.pipe = saved;
+                        self.go_when(next, t, k, false);
+                    }
+                    self.pipe = saved;
+                    self.chain_to(next, k);
+                }
             }
+            Err(next) if strobe => self.leave_to(next, k, LEFT | STROBE),
             Err(next) => {
-                let flags = if strobe { LEFT | STROBE } else { LEFT };
-                self.leave_to(next, k, flags);
+                self.chain_to(next, k);
             }
         }
+    }
+
+    /// The block that goes on at a return address (its parameter) for every return: into the
+    /// block there for each of the program's return points, else back to the fast loop. Made
+    /// at the first return (its targets queued), emitted once at the end ([`Self::dispatch`]).
+    fn returns(&mut self) -> cranelift_codegen::ir::Block {
+        if let Some((block, _)) = &self.dispatch {
+            return *block;
+        }
+        let block = self.b.create_block();
+        self.b.append_block_param(block, types::I32);
+        let mut targets = Vec::new();
+        for &t in &self.program.return_points.clone() {
+            let Some(words) = self.compilable(t) else {
+                continue;
+            };
+            let site = self.site(t, words);
+            targets.push((t, site.check));
+        }
+        self.dispatch = Some((block, targets));
+        block
+    }
+
+    /// Emits the block of [`Self::returns`], if any return made it: a jump table.
+    fn dispatch(&mut self) {
+        let Some((block, targets)) = self.dispatch.take() else {
+            return;
+        };
+        self.b.switch_to_block(block);
+        let next = self.b.block_params(block)[0];
+        let mut switch = cranelift_frontend::Switch::new();
+        for (t, check) in targets {
+            switch.set_entry(u128::from(t), check);
+        }
+        let otherwise = self.b.create_block();
+        switch.emit(&mut self.b, next, otherwise);
+        self.enter(otherwise);
+        self.chain_to(next, 0);
+    }
+
+    /// Goes on at the run-time address `next`, `k` words into the block, in the function that
+    /// holds its block ([`Self::chains`]).
+    fn chain_to(&mut self, next: Value, k: u64) {
+        let base = self.b.use_var(self.base);
+        let done = self.b.ins().iadd_imm_s(base, k as i64);
+        self.b.def_var(self.base, done);
+        self.b.ins().jump(self.chain, &[BlockArg::Value(next)]);
+    }
+
+    /// The block of [`Self::chain_to`]: with the budget left and a function of the machine
+    /// that holds the block at its parameter's address (`State::functions`), the state goes
+    /// back into `State` and that function goes on with a tail call; else back to the fast
+    /// loop.
+    fn chains(&mut self) {
+        self.b.switch_to_block(self.chain);
+        let next = self.b.block_params(self.chain)[0];
+        let table = self.pointer(offset_of!(State, functions));
+        let index = self.b.ins().uextend(self.ptr, next);
+        let at = self.b.ins().ishl_imm_s(index, 3);
+        let at = self.b.ins().iadd(table, at);
+        let f = self.b.ins().load(self.ptr, fixed(), at, 0);
+        let base = self.b.use_var(self.base);
+        let room = self
+            .b
+            .ins()
+            .icmp(IntCC::UnsignedGreaterThan, self.budget, base);
+        let known = self.b.ins().icmp_imm_u(IntCC::NotEqual, f, 0);
+        let go = self.b.ins().band(room, known);
+        let on = self.b.create_block();
+        let back = self.b.create_block();
+        self.b.ins().brif(go, on, &[], back, &[]);
+        self.enter(back);
+        self.leave_to(next, 0, LEFT | CHAIN);
+        self.enter(on);
+        self.store_state(base);
+        self.set_field(next, offset_of!(State, entry));
+        let st = self.st;
+        self.b.ins().return_call_indirect(self.tail_sig, f, &[st]);
+    }
+
+    /// The variables back into `State`, with `done`.
+    fn store_state(&mut self, done: Value) {
+        for (var, off) in self.scalars() {
+            let v = self.b.use_var(var);
+            self.set_field(v, off);
+        }
+        for (var, off) in [
+            (self.sole, offset_of!(State, sole)),
+            (self.tick, offset_of!(State, tick)),
+        ] {
+            let v = self.b.use_var(var);
+            self.set_field(v, off);
+        }
+        self.set_field(done, offset_of!(State, done));
     }
 
     /// Leaves the function for a next address computed at run time, `k` words after the header.
@@ -1207,7 +1997,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             DSource::ANG => match isa::machine::joint_index(op.stj) {
                 Some(j) => {
                     let p = self.pointer(offset_of!(State, counters));
-                    self.b.ins().load(types::I32, fixed(), p, (j * 4) as i32)
+                    self.b.ins().load(types::I32, moving(), p, (j * 4) as i32)
                 }
                 None => self.c32(0),
             },
@@ -1244,7 +2034,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let ctl = op.ctl;
         let a = self.reg_value(ctl.a_index());
         let b = self.reg_value(ctl.b_index());
-        let q = self.b.ins().load(types::I32, mem(), self.q_ptr, 0);
+        let q = self.q_value();
         let zero = self.c32(0);
         // Where R and S come from: `Source::select` on one-hot words, as `SOURCE_MASKS` does.
         let (r_sel, s_sel) = ctl.src.select(1, 2, 4, 8);
@@ -1260,6 +2050,39 @@ impl<'f, 'p> Emitter<'f, 'p> {
             _ => zero,
         };
         let row = function_row(ctl.func);
+        if op.touches & (touch::STATUS | touch::STEP_FORMER | touch::SHIFT_SIGN) == 0 {
+            // Nobody reads this word's flags: F alone, with the constants folded here.
+            let d_k = if op.touches & touch::D_BLOCK == 0 {
+                K::C(op.d_const)
+            } else {
+                K::V(d)
+            };
+            let r_k = match r_sel {
+                1 => K::V(a),
+                8 => d_k,
+                _ => K::C(0),
+            };
+            let s_k = match s_sel {
+                1 => K::V(a),
+                2 => K::V(b),
+                4 => K::V(q),
+                _ => K::C(0),
+            };
+            let r = self.k_xor(r_k, K::C(row.r_invert));
+            let s = self.k_xor(s_k, K::C(row.s_invert));
+            let f = self.f_only(op, &row, r, s, sr);
+            let f = self.kv(f);
+            let y = if ctl.dst.y_is_ram_a() { a } else { f };
+            let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
+            self.edge(op, f, q, zero, carry);
+            return AluValues {
+                y,
+                c: zero,
+                v: zero,
+                n: zero,
+                z: zero,
+            };
+        }
         let r = self.xor_c(r_raw, row.r_invert);
         let s = self.xor_c(s_raw, row.s_invert);
 
@@ -1314,15 +2137,113 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let z = self.b.ins().icmp_imm_s(IntCC::Equal, f, 0);
         let z = self.b.ins().uextend(types::I32, z);
         let y = if ctl.dst.y_is_ram_a() { a } else { f };
+        let sign = self.b.ins().bxor(n, v);
+        self.edge(op, f, q, sign, carry);
+        AluValues { y, c, v, n, z }
+    }
 
-        // The edge.
+    /// F of a word whose flags nobody reads, from its R and S: the function's sum and logic
+    /// parts (`function_row`), with the carry in by the status carry in `sr`.
+    fn f_only(&mut self, op: &Op, row: &isa::am2901::FunctionRow, r: K, s: K, sr: Value) -> K {
+        let mut f = K::C(0);
+        if row.take_sum != 0 {
+            let cn = match op.cn_table & 3 {
+                0 => K::C(0),
+                3 => K::C(1),
+                _ => {
+                    let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
+                    let table = self.c32(u32::from(op.cn_table));
+                    let cn = self.b.ins().ushr(table, carry);
+                    K::V(self.b.ins().band_imm_s(cn, 1))
+                }
+            };
+            let carry_in = if row.invert_carry {
+                self.k_xor(cn, K::C(1))
+            } else {
+                cn
+            };
+            let sum = self.k_add(r, s);
+            let sum = self.k_add(sum, carry_in);
+            f = self.k_and(sum, K::C(row.take_sum));
+        }
+        let mut logic = K::C(0);
+        if row.take_xor != 0 {
+            let x = self.k_xor(r, s);
+            logic = self.k_and(x, K::C(row.take_xor));
+        }
+        if row.take_and != 0 {
+            let x = self.k_and(r, s);
+            let x = self.k_and(x, K::C(row.take_and));
+            logic = self.k_or(logic, x);
+        }
+        let logic = self.k_xor(logic, K::C(row.flip));
+        self.k_or(f, logic)
+    }
+
+    fn kv(&mut self, k: K) -> Value {
+        match k {
+            K::C(c) => self.c32(c),
+            K::V(v) => v,
+        }
+    }
+
+    fn k_and(&mut self, a: K, b: K) -> K {
+        match (a, b) {
+            (K::C(x), K::C(y)) => K::C(x & y),
+            (K::C(0), _) | (_, K::C(0)) => K::C(0),
+            (K::C(u32::MAX), o) | (o, K::C(u32::MAX)) => o,
+            (K::V(x), K::C(m)) | (K::C(m), K::V(x)) => {
+                K::V(self.b.ins().band_imm_s(x, i64::from(m as i32)))
+            }
+            (K::V(x), K::V(y)) => K::V(self.b.ins().band(x, y)),
+        }
+    }
+
+    fn k_or(&mut self, a: K, b: K) -> K {
+        match (a, b) {
+            (K::C(x), K::C(y)) => K::C(x | y),
+            (K::C(0), o) | (o, K::C(0)) => o,
+            (K::C(u32::MAX), _) | (_, K::C(u32::MAX)) => K::C(u32::MAX),
+            (K::V(x), K::C(m)) | (K::C(m), K::V(x)) => {
+                K::V(self.b.ins().bor_imm_s(x, i64::from(m as i32)))
+            }
+            (K::V(x), K::V(y)) => K::V(self.b.ins().bor(x, y)),
+        }
+    }
+
+    fn k_xor(&mut self, a: K, b: K) -> K {
+        match (a, b) {
+            (K::C(x), K::C(y)) => K::C(x ^ y),
+            (K::C(0), o) | (o, K::C(0)) => o,
+            (K::V(x), K::C(u32::MAX)) | (K::C(u32::MAX), K::V(x)) => K::V(self.b.ins().bnot(x)),
+            (K::V(x), K::C(m)) | (K::C(m), K::V(x)) => {
+                K::V(self.b.ins().bxor_imm_s(x, i64::from(m as i32)))
+            }
+            (K::V(x), K::V(y)) => K::V(self.b.ins().bxor(x, y)),
+        }
+    }
+
+    fn k_add(&mut self, a: K, b: K) -> K {
+        match (a, b) {
+            (K::C(x), K::C(y)) => K::C(x.wrapping_add(y)),
+            (K::C(0), o) | (o, K::C(0)) => o,
+            (K::V(x), K::C(m)) | (K::C(m), K::V(x)) => {
+                K::V(self.b.ins().iadd_imm_s(x, i64::from(m as i32)))
+            }
+            (K::V(x), K::V(y)) => K::V(self.b.ins().iadd(x, y)),
+        }
+    }
+
+    /// The Am2901's clock edge for a word: RAM and Q load F, or F and Q shifted with the
+    /// linkage's inputs (`sign` = N xor V, `carry` the status carry, both 0 or 1).
+    fn edge(&mut self, op: &Op, f: Value, q: Value, sign: Value, carry: Value) {
+        let ctl = op.ctl;
+        let zero = self.c32(0);
         let dst = ctl.dst;
         let down = matches!(dst, Destination::RAMQD | Destination::RAMD);
         let shifts = down || matches!(dst, Destination::RAMQU | Destination::RAMU);
         let (ram_in, q_in) = if shifts {
-            let sign = self.b.ins().bxor(n, v);
-            let c_sr = carry;
-            self.linkage(op.shift, down, f, q, sign, c_sr)
+            self.linkage(op.shift, down, f, q, sign, carry)
         } else {
             (zero, zero)
         };
@@ -1357,18 +2278,23 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.set_q(w);
             }
         }
-        AluValues { y, c, v, n, z }
     }
 
     /// The register's value (RAM word `r`).
     fn reg_value(&mut self, r: usize) -> Value {
         self.b
             .ins()
-            .load(types::I32, mem(), self.ram_ptr, (r * 4) as i32)
+            .load(types::I32, mem(), self.ram_ptr, ((r & 15) * 4) as i32)
     }
 
     fn set_ram(&mut self, r: usize, v: Value) {
-        self.b.ins().store(mem(), v, self.ram_ptr, (r * 4) as i32);
+        self.b
+            .ins()
+            .store(mem(), v, self.ram_ptr, ((r & 15) * 4) as i32);
+    }
+
+    fn q_value(&mut self) -> Value {
+        self.b.ins().load(types::I32, mem(), self.q_ptr, 0)
     }
 
     fn set_q(&mut self, v: Value) {
@@ -1495,7 +2421,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             } else {
                 self.b
                     .ins()
-                    .load(types::I32, fixed(), sums, (sel * 4) as i32)
+                    .load(types::I32, moving(), sums, (sel * 4) as i32)
             }
         };
         let p = operand(op.tp as usize & 15);
@@ -1575,18 +2501,55 @@ impl<'f, 'p> Emitter<'f, 'p> {
     }
 }
 
-/// The block at `address` as the fast loop would compile it, when it may follow another in a
-/// function: not a marked or idle word (those are blocks of their own for the loop's checks).
+/// The block at `address` as the fast loop would compile it, when there is one.
 fn inlinable(program: &Program<'_>, address: u16) -> Option<Vec<Op>> {
-    let words = crate::block::compile(program.ops, address, |tab| {
+    crate::block::compile(program.ops, address, |tab| {
         program.loaded[usize::from(tab & 15)]
-    })?;
-    let first = words.first()?;
-    let last = words.last()?;
-    if first.touches & touch::MARK != 0 || last.touches & extra::IDLE != 0 {
-        return None;
+    })
+}
+
+/// By address: whether the word there may execute right after a marked word (a static next
+/// address of a marked word; every address when a marked word takes its next address from the
+/// register or the stack).
+fn after_marks(program: &Program<'_>) -> Vec<bool> {
+    let mut after = vec![false; MICROSTORE_WORDS];
+    if !program.marked {
+        return after;
     }
-    Some(words)
+    for (address, op) in program.ops.iter().enumerate() {
+        if op.touches & touch::MARK == 0 || op.touches & touch::UNPROGRAMMED != 0 {
+            continue;
+        }
+        for &action in &op.actions {
+            let next = match action & 7 {
+                Y_PC => (address as u16 + 1) & ADDRESS_MASK,
+                Y_D => op.seq_d,
+                Y_R | Y_F => {
+                    after.fill(true);
+                    return after;
+                }
+                _ => 0,
+            };
+            after[usize::from(next) & (MICROSTORE_WORDS - 1)] = true;
+        }
+    }
+    after
+}
+
+/// Whether a word reads the `TICK` input (its condition) or acknowledges the tick (`TACK`):
+/// its block must end by the next tick edge, which the code clocks between blocks.
+fn reads_tick(op: &Op) -> bool {
+    let condition = op.cond_mode != COND_ALWAYS
+        && op.cond_mode != COND_STATUS
+        && op.cc == isa::microword::Condition::TICK;
+    condition || (op.touches & touch::BOARD != 0 && op.ydst == YDest::TACK)
+}
+
+/// A 32-bit value of the code being built: a constant the compiler knows, or an IR value.
+#[derive(Clone, Copy)]
+enum K {
+    C(u32),
+    V(Value),
 }
 
 /// The outputs of one Am2901 word that the rest of the word reads (each flag 0 or 1, i32).

@@ -89,12 +89,14 @@ pub struct Options {
     pub jit_threshold: u32,
 }
 
-/// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries. High on
-/// purpose: only the hottest entries become functions, and each takes the blocks after it into
-/// its code, so a few functions cover a loop (in the suite, 14 functions and half the calls of a
-/// threshold of 1000, which compiled 261 blocks, many of them in the middle of others' paths).
-/// Machines of the same program pick the code up after a few entries (`jit`).
-pub const DEFAULT_JIT_THRESHOLD: u32 = 100_000;
+/// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries, into a
+/// function with every block the run has used (`jit`); once a machine runs compiled code, the
+/// blocks it leaves for compile after an eighth of it. On the suite's jobs (a few thousand to a
+/// few hundred thousand iterations each) this compiles in the first job's first fifth of a
+/// second of machine time, and each later path after a few thousand entries, where 100 000
+/// left the short jobs interpreted and 4096 compiles the same code at a little more cost.
+/// Machines of the same program pick the code up after a few entries.
+pub const DEFAULT_JIT_THRESHOLD: u32 = 16_384;
 
 impl Default for Options {
     fn default() -> Options {
@@ -318,6 +320,8 @@ pub struct Machine {
     /// The words of the compiled blocks, one block after the other (at most one block per
     /// address of at most `block::MAX_BLOCK` words: memory stays bounded).
     pub(crate) block_ops: Vec<Op>,
+    /// The fast loop's buffer of the strobes compiled code batched (kept for its allocation).
+    pub(crate) batched: Vec<(usize, crate::host::StepEvent)>,
     /// The first cycle from which no faulting table lookup can still be in the pipeline.
     pub(crate) table_clean_from: u64,
     /// The observer's marked addresses and their events (see `mark`).
@@ -387,6 +391,7 @@ impl Machine {
             pipe: crate::pipe::Pipe::new(latency),
             block_of: vec![NO_BLOCK; MICROSTORE_WORDS].into_boxed_slice(),
             block_ops: Vec::new(),
+            batched: Vec::new(),
             table_clean_from: 0,
             marks: crate::mark::MarkState::default(),
             jit,

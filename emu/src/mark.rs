@@ -21,6 +21,7 @@ use serde::Serialize;
 /// Whether execution entered or left a marked address.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "snake_case")]
+#[repr(u8)]
 pub enum MarkKind {
     /// The word at the address executes in this cycle, and did not in the cycle before.
     Enter,
@@ -30,6 +31,7 @@ pub enum MarkKind {
 
 /// One entry into or exit from a marked address.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[repr(C)]
 pub struct MarkEvent {
     /// The marked address.
     pub address: u16,

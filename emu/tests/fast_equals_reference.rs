@@ -806,12 +806,14 @@ enum Callback {
 type Log = std::rc::Rc<std::cell::RefCell<Vec<Callback>>>;
 
 /// A host that logs its callbacks into a log it shares with a [`LoggingObserver`] (so the log
-/// has the order of both), feeds the mailbox and pauses at every `every`-th strobe.
+/// has the order of both), feeds the mailbox and pauses at every `every`-th strobe; with
+/// `batch` it takes its steps in batches (and never pauses).
 struct LoggingHost {
     log: Log,
     pending: std::collections::VecDeque<u32>,
     strobes: u64,
     every: u64,
+    batch: bool,
 }
 
 impl emu::Host for LoggingHost {
@@ -839,6 +841,9 @@ impl emu::Host for LoggingHost {
         } else {
             emu::Flow::Continue
         }
+    }
+    fn steps_in_batches(&self) -> bool {
+        self.batch
     }
 }
 
@@ -872,8 +877,16 @@ impl emu::Observer for LoggingObserver {
 /// Runs `case` with [`iteration_word`]s and marks, untraced (the fast loop hands its strobes to
 /// the host inside the stretch) and with an observer of every cycle (the full step), with hosts
 /// that pause at every `every`-th strobe: the same stops and states, and the same callbacks to
-/// the host and the observer in the same order with the same cycle stamps.
-fn check_callback_order(case: &Case, marks: &[u16], every: u64) -> Result<(), TestCaseError> {
+/// the host and the observer in the same order with the same cycle stamps. A host that takes
+/// its steps in batches (`batch`, which never pauses) gets them later but in the same order
+/// among the mark events.
+fn check_callback_order(
+    case: &Case,
+    marks: &[u16],
+    every: u64,
+    batch: bool,
+) -> Result<(), TestCaseError> {
+    let every = if batch { u64::MAX } else { every };
     let len = case.words.len() as u16;
     let (mut fast, mut full, _, _) = iteration_machines(case);
     let marks: Vec<u16> = marks.iter().map(|m| m % len).collect();
@@ -883,6 +896,7 @@ fn check_callback_order(case: &Case, marks: &[u16], every: u64) -> Result<(), Te
         pending: case.mailbox.iter().copied().collect(),
         strobes: 0,
         every,
+        batch,
     };
     let observer = |log: &Log, active| LoggingObserver {
         log: log.clone(),
@@ -919,8 +933,9 @@ proptest! {
         case in case(),
         marks in prop::collection::vec(any::<u16>(), 0..6),
         every in prop::sample::select(vec![1u64, 3, u64::MAX]),
+        batch in any::<bool>(),
     ) {
-        check_callback_order(&case, &marks, every)?;
+        check_callback_order(&case, &marks, every, batch)?;
     }
 }
 
