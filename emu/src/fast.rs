@@ -822,10 +822,13 @@ impl Machine {
                     if mark::crosses(inside, pc, marked) {
                         mark::cross(&mut marks.events, &mut inside, pc, marked, cycle);
                     }
+                    // Compiled code takes the table pipeline busy for one clock at most (a
+                    // socket just plugged in keeps it busy for the latency).
                     let compiled = match jit.as_deref_mut() {
                         Some(j) => j.lookup(a, words, &program),
                         None => None,
-                    };
+                    }
+                    .filter(|_| core.table_busy <= 1);
                     // The block's last word, or the last word a compiled block ran when it
                     // leaves the Am2910 to the loop (a stack action, or Y from the register or
                     // the stack), with its address.

@@ -726,7 +726,23 @@ impl Code {
             let e = Emitter::new(b, ptr, turn, program, warm, frontend.default_call_conv);
             sites = e.function(words, frontend);
         }
+        let dump = std::env::var_os("JITDUMP");
+        if dump.is_some() {
+            self.ctx.set_disasm(true);
+        }
         let defined = module.define_function(id, &mut self.ctx);
+        if let Some(path) = dump {
+            use std::io::Write;
+            if let Some(text) = self.ctx.compiled_code().and_then(|c| c.vcode.clone()) {
+                if let Ok(mut f) = std::fs::OpenOptions::new()
+                    .append(true)
+                    .create(true)
+                    .open(path)
+                {
+                    let _ = writeln!(f, "=== function\n{text}");
+                }
+            }
+        }
         module.clear_context(&mut self.ctx);
         defined.ok()?;
         module.finalize_definitions().ok()?;
@@ -894,6 +910,18 @@ impl<'p> Program<'p> {
     }
 }
 
+/// The pointers of `State` the words use, loaded once at the function's entry (the sockets'
+/// for the tables the program's key says are plugged in).
+struct Ptrs {
+    sums: Value,
+    k: Value,
+    counters: Value,
+    scratch: Value,
+    err: Value,
+    lever: Value,
+    sockets: [Value; 16],
+}
+
 /// A block of the function: where transfers to it check the budget, and its words.
 #[derive(Clone, Copy)]
 struct Site {
@@ -909,6 +937,7 @@ struct Emitter<'f, 'p> {
     ram_ptr: Value,
     q_ptr: Value,
     budget: Value,
+    ptrs: Ptrs,
     turn: u32,
     sr: Variable,
     data: Variable,
@@ -1014,6 +1043,36 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let budget = b
             .ins()
             .load(types::I64, fixed(), st, offset_of!(State, budget) as i32);
+        let mut field = |offset: usize| b.ins().load(ptr, fixed(), st, offset as i32);
+        let (sums, k, counters) = (
+            field(offset_of!(State, sums)),
+            field(offset_of!(State, k)),
+            field(offset_of!(State, counters)),
+        );
+        let (scratch, err, lever) = (
+            field(offset_of!(State, scratch)),
+            field(offset_of!(State, err)),
+            field(offset_of!(State, lever)),
+        );
+        let table = field(offset_of!(State, sockets));
+        let null = b.ins().iconst(ptr, 0);
+        let sockets = core::array::from_fn(|tab| {
+            if program.loaded[tab] {
+                b.ins()
+                    .load(ptr, fixed(), table, (tab * ptr.bytes() as usize) as i32)
+            } else {
+                null
+            }
+        });
+        let ptrs = Ptrs {
+            sums,
+            k,
+            counters,
+            scratch,
+            err,
+            lever,
+            sockets,
+        };
         let mut strobe = cranelift_codegen::ir::Signature::new(call_conv);
         strobe.params.push(AbiParam::new(ptr));
         strobe.params.push(AbiParam::new(types::I64));
@@ -1026,6 +1085,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             ram_ptr,
             q_ptr,
             budget,
+            ptrs,
             turn,
             sr,
             data,
@@ -1948,11 +2008,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let alu = self.am2901(op, d, sr);
         if op.touches & touch::STATUS != 0 {
             // `exec::pack_status`: each flag (0 or 1) at its bit.
-            let at = |bit: u8| i64::from(bit.trailing_zeros());
-            let c = self.b.ins().ishl_imm_s(alu.c, at(crate::exec::SR_C));
-            let v = self.b.ins().ishl_imm_s(alu.v, at(crate::exec::SR_V));
-            let n = self.b.ins().ishl_imm_s(alu.n, at(crate::exec::SR_N));
-            let z = self.b.ins().ishl_imm_s(alu.z, at(crate::exec::SR_Z));
+            let mut at = |flag: Value, bit: u8| match bit.trailing_zeros() {
+                0 => flag,
+                shift => self.b.ins().ishl_imm_s(flag, i64::from(shift)),
+            };
+            let c = at(alu.c, crate::exec::SR_C);
+            let v = at(alu.v, crate::exec::SR_V);
+            let n = at(alu.n, crate::exec::SR_N);
+            let z = at(alu.z, crate::exec::SR_Z);
             let cv = self.b.ins().bor(c, v);
             let nz = self.b.ins().bor(n, z);
             let packed = self.b.ins().bor(cv, nz);
@@ -1960,7 +2023,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
         self.table(op);
         if op.touches & touch::SCRATCH_WRITE != 0 {
-            let p = self.pointer(offset_of!(State, scratch));
+            let p = self.ptrs.scratch;
             let addr = isa::machine::Scratchpad::address(op.imm) as i32;
             self.b.ins().store(mem(), alu.y, p, addr * 4);
         }
@@ -1996,14 +2059,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
             DSource::TAB => self.b.use_var(self.data),
             DSource::ANG => match isa::machine::joint_index(op.stj) {
                 Some(j) => {
-                    let p = self.pointer(offset_of!(State, counters));
+                    let p = self.ptrs.counters;
                     self.b.ins().load(types::I32, moving(), p, (j * 4) as i32)
                 }
                 None => self.c32(0),
             },
             DSource::STEPS => self.field(types::I32, offset_of!(State, latch_word)),
             DSource::SCR => {
-                let p = self.pointer(offset_of!(State, scratch));
+                let p = self.ptrs.scratch;
                 let addr = isa::machine::Scratchpad::address(op.imm) as i32;
                 self.b.ins().load(types::I32, mem(), p, addr * 4)
             }
@@ -2011,65 +2074,55 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
     }
 
-    /// A constant mask applied with `and`, folded when it is 0 or all ones.
-    fn and_c(&mut self, v: Value, m: u32) -> Value {
-        match m {
-            0 => self.c32(0),
-            u32::MAX => v,
-            _ => self.b.ins().band_imm_s(v, i64::from(m as i32)),
-        }
-    }
-
-    fn xor_c(&mut self, v: Value, m: u32) -> Value {
-        match m {
-            0 => v,
-            u32::MAX => self.b.ins().bnot(v),
-            _ => self.b.ins().bxor_imm_s(v, i64::from(m as i32)),
-        }
-    }
-
     /// The Am2901 word, 32 bits: `FastAlu::evaluate_in` and `clock_in` with the control a
     /// constant, and `kernel`'s shift linkage (`step::shift_inputs`).
     fn am2901(&mut self, op: &Op, d: Value, sr: Value) -> AluValues {
         let ctl = op.ctl;
-        let a = self.reg_value(ctl.a_index());
-        let b = self.reg_value(ctl.b_index());
-        let q = self.q_value();
         let zero = self.c32(0);
         // Where R and S come from: `Source::select` on one-hot words, as `SOURCE_MASKS` does.
         let (r_sel, s_sel) = ctl.src.select(1, 2, 4, 8);
-        let r_raw = match r_sel {
-            1 => a,
-            8 => d,
-            _ => zero,
+        // The registers the word reads: A for R or S or Y (RAMA), B for S, Q for S or a shift
+        // (whose linkage may take Q's ends).
+        let shifts = matches!(
+            ctl.dst,
+            Destination::RAMQD | Destination::RAMD | Destination::RAMQU | Destination::RAMU
+        );
+        let a = if r_sel == 1 || s_sel == 1 || ctl.dst.y_is_ram_a() {
+            self.reg_value(ctl.a_index())
+        } else {
+            zero
         };
-        let s_raw = match s_sel {
-            1 => a,
-            2 => b,
-            4 => q,
-            _ => zero,
+        let b = if s_sel == 2 {
+            self.reg_value(ctl.b_index())
+        } else {
+            zero
+        };
+        let q = if s_sel == 4 || shifts {
+            self.q_value()
+        } else {
+            zero
         };
         let row = function_row(ctl.func);
+        let d_k = if op.touches & touch::D_BLOCK == 0 {
+            K::C(op.d_const)
+        } else {
+            K::V(d)
+        };
+        let r_k = match r_sel {
+            1 => K::V(a),
+            8 => d_k,
+            _ => K::C(0),
+        };
+        let s_k = match s_sel {
+            1 => K::V(a),
+            2 => K::V(b),
+            4 => K::V(q),
+            _ => K::C(0),
+        };
+        let r = self.k_xor(r_k, K::C(row.r_invert));
+        let s = self.k_xor(s_k, K::C(row.s_invert));
         if op.touches & (touch::STATUS | touch::STEP_FORMER | touch::SHIFT_SIGN) == 0 {
             // Nobody reads this word's flags: F alone, with the constants folded here.
-            let d_k = if op.touches & touch::D_BLOCK == 0 {
-                K::C(op.d_const)
-            } else {
-                K::V(d)
-            };
-            let r_k = match r_sel {
-                1 => K::V(a),
-                8 => d_k,
-                _ => K::C(0),
-            };
-            let s_k = match s_sel {
-                1 => K::V(a),
-                2 => K::V(b),
-                4 => K::V(q),
-                _ => K::C(0),
-            };
-            let r = self.k_xor(r_k, K::C(row.r_invert));
-            let s = self.k_xor(s_k, K::C(row.s_invert));
             let f = self.f_only(op, &row, r, s, sr);
             let f = self.kv(f);
             let y = if ctl.dst.y_is_ram_a() { a } else { f };
@@ -2083,55 +2136,84 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 z: zero,
             };
         }
-        let r = self.xor_c(r_raw, row.r_invert);
-        let s = self.xor_c(s_raw, row.s_invert);
-
-        // Cn: `StatusRegister::carry_in` by the status carry (`Op::cn_table`).
+        // The status carry (the CY linkage reads it), and Cn: `StatusRegister::carry_in` by it
+        // (`Op::cn_table`).
         let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
-        let table = self.c32(u32::from(op.cn_table));
-        let cn = self.b.ins().ushr(table, carry);
-        let cn = self.b.ins().band_imm_s(cn, 1);
-        let carry_in = if row.invert_carry {
-            self.b.ins().bxor_imm_s(cn, 1)
-        } else {
-            cn
+        let cn = match op.cn_table & 3 {
+            0 => K::C(0),
+            3 => K::C(1),
+            _ => {
+                let table = self.c32(u32::from(op.cn_table));
+                let cn = self.b.ins().ushr(table, carry);
+                K::V(self.b.ins().band_imm_s(cn, 1))
+            }
         };
-        let r64 = self.b.ins().uextend(types::I64, r);
-        let s64 = self.b.ins().uextend(types::I64, s);
-        let c64 = self.b.ins().uextend(types::I64, carry_in);
-        let sum = self.b.ins().iadd(r64, s64);
-        let sum = self.b.ins().iadd(sum, c64);
-        let carry_out = self.b.ins().ushr_imm_s(sum, 32);
-        let carry_out = self.b.ins().ireduce(types::I32, carry_out);
-        let carry_out = self.b.ins().band_imm_s(carry_out, 1);
-        let sum32 = self.b.ins().ireduce(types::I32, sum);
-        let rs = self.b.ins().bxor(r, s);
-        let rss = self.b.ins().bxor(rs, sum32);
-        let carry_into_msb = self.b.ins().ushr_imm_s(rss, 31);
-
-        let sum_part = self.and_c(sum32, row.take_sum);
-        let xor_part = self.and_c(rs, row.take_xor);
-        let rands = self.b.ins().band(r, s);
-        let and_part = self.and_c(rands, row.take_and);
-        let logic = self.b.ins().bor(xor_part, and_part);
-        let logic = self.xor_c(logic, row.flip);
-        let f = self.b.ins().bor(sum_part, logic);
-
-        let (c, v) = if row.logic {
-            // C = V = (F differs from all ones (OR) or zero (AND, NOTRS)) or Cn.
-            let full = self.c32(row.logic_f_full);
-            let differs = self.b.ins().icmp(IntCC::NotEqual, f, full);
-            let differs = self.b.ins().uextend(types::I32, differs);
-            let lc = self.b.ins().bor(differs, cn);
-            (lc, lc)
-        } else {
-            let c = if row.invert_carry {
-                self.b.ins().bxor_imm_s(carry_out, 1)
+        // C and V only where the status register or the shift linkage's sign reads them.
+        let need_cv = op.touches & (touch::STATUS | touch::SHIFT_SIGN) != 0;
+        let (f, c, v) = if row.logic {
+            let f = self.f_only(op, &row, r, s, sr);
+            let f = self.kv(f);
+            if need_cv {
+                // C = V = (F differs from all ones (OR) or zero (AND, NOTRS)) or Cn.
+                let full = self.c32(row.logic_f_full);
+                let differs = self.b.ins().icmp(IntCC::NotEqual, f, full);
+                let differs = self.b.ins().uextend(types::I32, differs);
+                let lc = self.k_or(K::V(differs), cn);
+                let lc = self.kv(lc);
+                (f, lc, lc)
             } else {
-                carry_out
+                (f, zero, zero)
+            }
+        } else {
+            let carry_in = if row.invert_carry {
+                self.k_xor(cn, K::C(1))
+            } else {
+                cn
             };
-            let v = self.b.ins().bxor(carry_out, carry_into_msb);
-            (c, v)
+            let (rv, sv) = (self.kv(r), self.kv(s));
+            let r64 = self.b.ins().uextend(types::I64, rv);
+            let s64 = self.b.ins().uextend(types::I64, sv);
+            let mut sum = self.b.ins().iadd(r64, s64);
+            match carry_in {
+                K::C(0) => {}
+                K::C(c) => sum = self.b.ins().iadd_imm_s(sum, i64::from(c)),
+                K::V(c) => {
+                    let c64 = self.b.ins().uextend(types::I64, c);
+                    sum = self.b.ins().iadd(sum, c64);
+                }
+            }
+            let sum32 = self.b.ins().ireduce(types::I32, sum);
+            // F: the sum, or its logic parts where the function takes them.
+            let mut f = self.k_and(K::V(sum32), K::C(row.take_sum));
+            if row.take_xor != 0 {
+                let x = self.k_xor(r, s);
+                let x = self.k_and(x, K::C(row.take_xor));
+                f = self.k_or(f, x);
+            }
+            if row.take_and != 0 {
+                let x = self.k_and(r, s);
+                let x = self.k_and(x, K::C(row.take_and));
+                f = self.k_or(f, x);
+            }
+            let f = self.k_xor(f, K::C(row.flip));
+            let f = self.kv(f);
+            if need_cv {
+                // The sum of two 32-bit words and a carry is below 2^33: bit 32 is the carry.
+                let carry_out = self.b.ins().ushr_imm_s(sum, 32);
+                let carry_out = self.b.ins().ireduce(types::I32, carry_out);
+                let rs = self.b.ins().bxor(rv, sv);
+                let rss = self.b.ins().bxor(rs, sum32);
+                let carry_into_msb = self.b.ins().ushr_imm_s(rss, 31);
+                let c = if row.invert_carry {
+                    self.b.ins().bxor_imm_s(carry_out, 1)
+                } else {
+                    carry_out
+                };
+                let v = self.b.ins().bxor(carry_out, carry_into_msb);
+                (f, c, v)
+            } else {
+                (f, zero, zero)
+            }
         };
         let n = self.b.ins().ushr_imm_s(f, 31);
         let z = self.b.ins().icmp_imm_s(IntCC::Equal, f, 0);
@@ -2332,13 +2414,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         if op.touches & touch::TABLE != 0 {
             self.load_data(self.pipe.lookup);
             let index = self.index(op);
-            let sockets = self.pointer(offset_of!(State, sockets));
-            let socket = self.b.ins().load(
-                self.ptr,
-                fixed(),
-                sockets,
-                i32::from(op.tab & 15) * self.ptr.bytes() as i32,
-            );
+            let socket = self.ptrs.sockets[usize::from(op.tab & 15)];
             let index64 = self.b.ins().uextend(self.ptr, index);
             let at = self.b.ins().ishl_imm_s(index64, 2);
             let at = self.b.ins().iadd(socket, at);
@@ -2386,9 +2462,15 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     let data = self.b.use_var(self.data);
                     let data = self.b.ins().select(load, word, data);
                     self.b.def_var(self.data, data);
-                    let is_busy32 = self.b.ins().uextend(types::I32, is_busy);
-                    let busy = self.b.ins().isub(busy, is_busy32);
-                    self.b.def_var(self.busy, busy);
+                    let zero = self.c32(0);
+                    self.b.def_var(self.busy, zero);
+                    // The pipeline is busy for at most one clock at a block's entry (a lookup
+                    // keeps it busy for one, and the fast loop calls only with at most one):
+                    // settled now.
+                    self.pipe = PipeKnown {
+                        busy: Some(0),
+                        lookup: false,
+                    };
                 }
             }
         }
@@ -2413,7 +2495,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// `fast::table_index`: `P + s Q + K + offset`, reduced modulo the turn.
     fn index(&mut self, op: &Op) -> Value {
-        let sums = self.pointer(offset_of!(State, sums));
+        let sums = self.ptrs.sums;
         // An index adder operand: `sums[sel]`, where `sums[0]` (ZERO) is 0.
         let mut operand = |sel: usize| {
             if sel == 0 {
@@ -2432,7 +2514,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             q
         };
         let tk = usize::from(op.tk) & (isa::machine::KREGS - 1);
-        let kp = self.pointer(offset_of!(State, k));
+        let kp = self.ptrs.k;
         let k = self.b.ins().load(types::I32, fixed(), kp, (tk * 4) as i32);
         let v = self.b.ins().iadd(p, q);
         let v = self.b.ins().iadd(v, k);
@@ -2463,7 +2545,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let z = self.b.ins().ishl_imm_s(alu.z, 1);
         let err_index = self.b.ins().bor(n, z);
         if op.step_err.iter().any(|&e| e != STEP_KEEP) {
-            let p = self.pointer(offset_of!(State, err));
+            let p = self.ptrs.err;
             let old = self.b.ins().load(types::I8, mem(), p, j);
             let v = self.pick(&op.step_err, err_index, old);
             self.b.ins().store(mem(), v, p, j);
@@ -2477,7 +2559,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             };
             let cond = self.b.ins().ishl_imm_s(cond, 1);
             let lever_index = self.b.ins().bor(n, cond);
-            let p = self.pointer(offset_of!(State, lever));
+            let p = self.ptrs.lever;
             let old = self.b.ins().load(types::I8, mem(), p, j);
             let v = self.pick(&op.step_lever, lever_index, old);
             self.b.ins().store(mem(), v, p, j);
