@@ -341,8 +341,9 @@ fn self_waits(program: &Microprogram, cc: isa::microword::Condition) -> Vec<u16>
 /// the first iteration do not count. An iteration longer than the timer period shows as such:
 /// the tick is already set when the next wait is reached.
 ///
-/// It watches no cycle: the emulator stamps the entries and exits of the wait words and of the
-/// words after them (`emu::Observer::marks`) without leaving its fast path.
+/// It watches no cycle: the emulator stamps the entries and exits of the wait words
+/// (`emu::Observer::marks`) without leaving its fast path or its native code; a wait lets go
+/// into the word after it, so its exit is the next iteration's start.
 #[derive(Debug, Clone, Default)]
 pub struct IterationMeter {
     wait: Vec<bool>,
@@ -368,10 +369,8 @@ impl IterationMeter {
         for a in wait_words(program) {
             wait[usize::from(a)] = true;
             marks.push(a);
-            marks.push(((usize::from(a) + 1) % words) as u16);
         }
         let next_seg = program.label("next_seg")? as u16;
-        marks.push(next_seg);
         marks.sort_unstable();
         marks.dedup();
         Ok(IterationMeter {
@@ -449,29 +448,27 @@ impl emu::Observer for IterationMeter {
 
     fn mark(&mut self, e: &emu::MarkEvent) {
         use emu::MarkKind::{Enter, Leave};
-        if e.address == self.next_seg && e.kind == Enter && self.start.is_none() {
-            // The job's first segment is set up before the first iteration.
+        if !self.wait[usize::from(e.address)] {
             return;
         }
-        match (self.wait[usize::from(e.address)], e.kind) {
-            (true, Enter) => self.wait_from = Some(e.cycle),
-            (true, Leave) => {
+        match e.kind {
+            Enter => self.wait_from = Some(e.cycle),
+            // A wait lets go into the word after it: an iteration starts (and the one before it
+            // ends) in this cycle.
+            Leave => {
                 if let Some(from) = self.wait_from.take() {
                     self.waited += e.cycle - from;
                 }
-            }
-            // The word after a wait: an iteration starts (and the one before it ends).
-            (false, Enter) => {
                 if let Some(start) = self.start {
                     self.push(e.cycle - start - self.waited);
                 }
                 // At next_seg (the word after seg_wait) an iteration of its own sets up the
                 // next segment (or ends the job).
-                self.changing = e.address == self.next_seg;
+                let after = (usize::from(e.address) + 1) % self.wait.len();
+                self.changing = after == usize::from(self.next_seg);
                 self.start = Some(e.cycle);
                 self.waited = 0;
             }
-            (false, Leave) => {}
         }
     }
 
