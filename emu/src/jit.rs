@@ -1598,6 +1598,33 @@ impl<'f, 'p> Emitter<'f, 'p> {
         for (i, op) in body.iter().enumerate() {
             let sr = self.b.use_var(self.sr);
             if op.touches & extra::GUARD != 0 {
+                let Exit::Choice(cases) = op.exit else {
+                    unreachable!("a guard has a choice")
+                };
+                if let Some((fail, passed)) = by_condition(&cases) {
+                    // The common guard (`CJP cc=.. ba=..`): one branch on the condition.
+                    let pass = self.pass(op, sr);
+                    self.datapath(op, sr);
+                    let follows = |c: u32| c & FOLLOW != 0;
+                    if follows(fail) && follows(passed) {
+                        continue;
+                    }
+                    let stay = self.b.create_block();
+                    let off = self.b.create_block();
+                    let target = if follows(fail) {
+                        self.b.ins().brif(pass, off, &[], stay, &[]);
+                        passed
+                    } else {
+                        self.b.ins().brif(pass, stay, &[], off, &[]);
+                        fail
+                    };
+                    self.enter(off);
+                    let saved = self.pipe;
+                    self.go(target as u16, k0 + i as u64 + 1, false);
+                    self.pipe = saved;
+                    self.enter(stay);
+                    continue;
+                }
                 let case = self.case(op, sr);
                 self.datapath(op, sr);
                 self.case_register(op, case);
@@ -1636,6 +1663,20 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.go(next, k, strobe);
             }
             Exit::Choice(cases) => {
+                if let Some((fail, passed)) = by_condition(&cases) {
+                    let pass = self.pass(last, sr);
+                    self.datapath(last, sr);
+                    let there = self.b.create_block();
+                    let other = self.b.create_block();
+                    self.b.ins().brif(pass, there, &[], other, &[]);
+                    let saved = self.pipe;
+                    self.enter(there);
+                    self.go(passed as u16, k, strobe);
+                    self.pipe = saved;
+                    self.enter(other);
+                    self.go(fail as u16, k, strobe);
+                    return;
+                }
                 let case = self.case(last, sr);
                 self.datapath(last, sr);
                 self.case_register(last, case);
@@ -2588,6 +2629,14 @@ fn inlinable(program: &Program<'_>, address: u16) -> Option<Vec<Op>> {
     crate::block::compile(program.ops, address, |tab| {
         program.loaded[usize::from(tab & 15)]
     })
+}
+
+/// The cases of a choice (`Exit::Choice`) when only the condition picks among them (the
+/// register's zero test does not, and no case acts on the register): the failing case and the
+/// passing one.
+fn by_condition(cases: &[u32; 4]) -> Option<(u32, u32)> {
+    let acts = cases.iter().any(|&c| (c >> 16) & 3 != 0);
+    (cases[0] == cases[1] && cases[2] == cases[3] && !acts).then_some((cases[0], cases[2]))
 }
 
 /// By address: whether the word there may execute right after a marked word (a static next
