@@ -326,26 +326,28 @@ impl Core<'_> {
         #[cfg(debug_assertions)]
         let (mut former, mut angles) = (*self.steps, self.angles.clone());
         let mut steps = [0i8; JOINTS];
+        let mut moved = false;
+        let mut counters = self.angles.counters;
         if !self.hold {
+            let n = self.angles.n;
             for (j, step) in steps.iter_mut().enumerate() {
                 let err = self.steps.err[j];
-                *step = if self.steps.lever_neg[j] { err } else { -err };
+                let s = if self.steps.lever_neg[j] { err } else { -err };
+                *step = s;
+                let c = counters[j];
+                counters[j] = match s {
+                    1 if c + 1 >= n => 0,
+                    1 => c + 1,
+                    -1 if c == 0 => n - 1,
+                    -1 => c - 1,
+                    _ => c,
+                };
+                moved |= s != 0;
             }
         }
         self.steps.err = [0; JOINTS];
         self.steps.latch = steps;
-        if steps != [0; JOINTS] {
-            let n = self.angles.n;
-            let mut counters = self.angles.counters;
-            for (c, &step) in counters.iter_mut().zip(&steps) {
-                *c = match step {
-                    1 if *c + 1 >= n => 0,
-                    1 => *c + 1,
-                    -1 if *c == 0 => n - 1,
-                    -1 => *c - 1,
-                    _ => *c,
-                };
-            }
+        if moved {
             self.angles.counters = counters;
             self.sums = angle_sums(&counters);
             self.moved = true;

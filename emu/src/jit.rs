@@ -564,8 +564,9 @@ impl Jit {
         }
         *hits += 1;
         // A block looks for code another machine of the same program compiled from its 16th
-        // entry on, at every power of two; it compiles once it is hot.
-        let probe = *hits >= SHARED_PROBE && hits.is_power_of_two();
+        // entry on, at every power of two up to 1024 and every 1024th entry after; it compiles
+        // once it is hot.
+        let probe = *hits >= SHARED_PROBE && (hits.is_power_of_two() || *hits % 1024 == 0);
         if !probe && *hits < self.hot() {
             return None;
         }
