@@ -262,6 +262,11 @@ pub fn run_words_with(
     }
     let mut host = Recorder::new();
     host.queue(words);
+    // Room for the strobes of a run that ends within a quarter of its cycle limit (the suite
+    // allows four periods an iteration), so the record does not grow by copying as it runs.
+    let period = u64::from(model.profile.cycles_per_iteration()).max(1);
+    let expected = (max_cycles / (4 * period)).min(1 << 21);
+    host.steps.reserve(usize::try_from(expected).unwrap_or(0));
     let started = std::time::Instant::now();
     let stop = m.run(&mut host, observer, RunLimits::until(max_cycles));
     observer
