@@ -1,0 +1,82 @@
+//! `cargo bench -p interp --bench emulation`: how fast the emulator runs the interpolator, per
+//! profile, on one long job of the default suite run again and again in one process (as the
+//! suite's machines share their compiled code): the first run (it interprets until its blocks
+//! are hot, and compiles), then the steady rate, with and without the iteration meter.
+//!
+//! `EMU_JOB` picks another job of the default suite; `EMU_RUNS` the runs per profile.
+
+use interp::harness::{IterationMeter, Microprogram, job_words, run_words_with};
+use robot::kinematics::Geometry;
+use robot::profile::Profile;
+use robot::track::Interpolator;
+use std::path::Path;
+
+fn main() {
+    // `cargo test --benches` runs this with `--bench` absent: keep that quick.
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let job_name = std::env::var("EMU_JOB").unwrap_or_else(|_| {
+        if quick {
+            "edge-x-100".to_string()
+        } else {
+            "arc-xy-ccw-10".to_string()
+        }
+    });
+    let runs: usize = std::env::var("EMU_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(if quick { 2 } else { 7 })
+        .max(2);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let Some(job) = robot::job::default_suite()
+        .into_iter()
+        .find(|j| j.name == job_name)
+    else {
+        eprintln!("no job `{job_name}` in the default suite");
+        std::process::exit(2);
+    };
+    for profile in ["paper", "precision"] {
+        let p = Profile::builtin(profile).expect("a built-in profile");
+        let model = Interpolator::new(Geometry::PAPER, &p).expect("the profile's model");
+        let program = Microprogram::assemble(&root, profile).expect("the microprogram");
+        let mut steady = (Vec::new(), Vec::new());
+        for run in 0..runs {
+            let words = job_words(&job, &model, &program).expect("the job's words");
+            // Odd runs with the iteration meter (as the suite), even ones without an observer.
+            let metered = run % 2 == 1;
+            let mut meter = IterationMeter::new(&program).expect("the meter");
+            let options = emu::Options::strict();
+            let limit = u64::MAX / 2;
+            let r = if metered {
+                run_words_with(&program, &model, words, limit, &mut meter, options)
+            } else {
+                run_words_with(&program, &model, words, limit, &mut (), options)
+            }
+            .expect("the run");
+            let rate = r.cycles as f64 / r.wall_seconds / 1e6;
+            if run == 0 {
+                println!(
+                    "{profile} {job_name}: first run {rate:.1} M cycles/s ({} cycles, {:.0}% native, {:.3} s of {:.3} s compiling)",
+                    r.cycles,
+                    r.jit.cycles as f64 * 100.0 / r.cycles.max(1) as f64,
+                    r.jit.compile_time.as_secs_f64(),
+                    r.wall_seconds
+                );
+            } else if metered {
+                steady.1.push(rate);
+            } else {
+                steady.0.push(rate);
+            }
+        }
+        let show = |v: &[f64]| {
+            v.iter()
+                .map(|r| format!("{r:.1}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        println!(
+            "{profile} {job_name}: later runs, no observer {} M cycles/s; iteration meter {} M cycles/s (the 5 MHz machine: 5.0)",
+            show(&steady.0),
+            show(&steady.1)
+        );
+    }
+}
