@@ -727,23 +727,7 @@ impl Code {
             let e = Emitter::new(b, ptr, turn, program, warm, frontend.default_call_conv);
             sites = e.function(words, frontend);
         }
-        let dump = std::env::var_os("JITDUMP");
-        if dump.is_some() {
-            self.ctx.set_disasm(true);
-        }
         let defined = module.define_function(id, &mut self.ctx);
-        if let Some(path) = dump {
-            use std::io::Write;
-            if let Some(text) = self.ctx.compiled_code().and_then(|c| c.vcode.clone()) {
-                if let Ok(mut f) = std::fs::OpenOptions::new()
-                    .append(true)
-                    .create(true)
-                    .open(path)
-                {
-                    let _ = writeln!(f, "=== function\n{text}");
-                }
-            }
-        }
         module.clear_context(&mut self.ctx);
         defined.ok()?;
         module.finalize_definitions().ok()?;

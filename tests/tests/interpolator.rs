@@ -423,9 +423,8 @@ fn compiled_code_runs_the_real_microprogram_as_the_interpreter_does() {
     // The block compiler (emu's JIT) on from the first entry of every block, against the
     // interpreter alone, on lines, arcs and random jobs of both profiles, with the iteration
     // meter's marks: the same strobes at the same cycles, outputs, stop, fault and iteration
-    // cycles, and a good share of the cycles ran in native code, so this cannot pass with the
-    // JIT bypassed (measured: 48 to 52% in paper, whose idle waits, a quarter of its cycles,
-    // are fast-forwarded by the loop; 83 to 85% in precision).
+    // cycles, and nearly all the cycles ran in native code (idle waits included), in a few
+    // calls, so this cannot pass with the JIT bypassed.
     let set = interp::design::random_set(20, 1985, 500.0);
     let random: Vec<Job> = set.into_iter().take(2).collect();
     for p in [Profile::paper(), Profile::precision()] {
@@ -468,9 +467,18 @@ fn compiled_code_runs_the_real_microprogram_as_the_interpreter_does() {
             assert_eq!(interpreted.jit.cycles, 0, "{what}");
             let share = native.jit.cycles as f64 / native.cycles as f64;
             assert!(
-                share > 0.4,
+                share > 0.9,
                 "{what}: {:.0}% of the cycles ran native",
                 share * 100.0
+            );
+            // The compiled code runs on through the iterations' strobes, returns and waits:
+            // the loop calls it again only when its buffers fill (every 256 strobes) or at a
+            // segment change.
+            let iterations = native_iterations.len() as u64;
+            assert!(
+                native.jit.calls * 32 < iterations,
+                "{what}: {} calls into native code for {iterations} iterations",
+                native.jit.calls
             );
         }
     }
