@@ -3,7 +3,10 @@
 //! A run calls the [`Host`] back at the clock edges that concern it: after an edge that took a
 //! word out of the mailbox (so the host can refill the FIFO as space frees; also once at the
 //! start of every run), after a write to the output port, and after every step strobe. Each
-//! callback may pause the run. Between runs, the same things are reachable as plain methods of
+//! callback may pause the run. A host that never pauses at a step and needs nothing of the
+//! machine then ([`Host::steps_in_batches`], as [`Recorder`]) gets its steps in batches, in
+//! order and each after the mark events before it, a little after their edges: the emulator's
+//! native code runs on through the strobes. Between runs, the same things are reachable as plain methods of
 //! [`crate::Machine`] (`push_mailbox`, `set_stop_request`, `out_port`, `angles`, ...), so a
 //! harness can also poll: run a slice of cycles, look, push, run again.
 
