@@ -29,6 +29,12 @@
 //! its own, the test is one comparison), and the idle fast-forward (`block::idles`): once an idle
 //! word has looped on itself `latency + 1` times in a row the state is its fixed point, and the
 //! loop moves the cycle count to the end of the budget (the timer is counted down from it).
+//!
+//! A compiled function (`jit`) does all of this itself, through the stretch: it clocks the
+//! tick edges, fast-forwards the idle words, records the mark events into `MarkState::events`
+//! and, for a host that takes its steps in batches, clocks the strobes through `Core::strobe`
+//! (the events kept in `Machine::batched`, handed to the host after the call, each after the
+//! mark events before it: `deliver_batched`).
 
 use crate::block::{self, Exit, extra};
 use crate::exec::{
