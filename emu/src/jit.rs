@@ -701,6 +701,9 @@ impl Code {
         warm: &[bool],
         turn: u32,
     ) -> Option<(Compiled, Vec<u16>)> {
+        // The program's first function (its main loop, which runs most of the cycles) goes
+        // through Cranelift's optimizer; the later ones, for the paths a run takes later, do not.
+        let optimize = self.enter.is_none();
         let enter = match self.enter {
             Some(e) => e,
             None => {
@@ -726,6 +729,22 @@ impl Code {
             words.first()?;
             let e = Emitter::new(b, ptr, turn, program, warm, frontend.default_call_conv);
             sites = e.function(words, frontend);
+        }
+        if optimize {
+            // `Context::optimize` at `opt_level = speed`: the egraph pass (the module's ISA
+            // compiles without it).
+            let isa = module.isa();
+            self.ctx.compute_cfg();
+            self.ctx.compute_domtree();
+            self.ctx.eliminate_unreachable_code(isa).ok()?;
+            self.ctx.remove_constant_phis(isa).ok()?;
+            self.ctx.func.dfg.resolve_all_aliases();
+            self.ctx
+                .egraph_pass(
+                    isa,
+                    &mut cranelift_codegen::control::ControlPlane::default(),
+                )
+                .ok()?;
         }
         let defined = module.define_function(id, &mut self.ctx);
         module.clear_context(&mut self.ctx);
