@@ -92,11 +92,12 @@ pub struct Options {
 /// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries, into a
 /// function with every block the run has used (`jit`); once a machine runs compiled code, the
 /// blocks it leaves for compile after an eighth of it. On the suite's jobs (a few thousand to a
-/// few hundred thousand iterations each) this compiles in the first job's first fifth of a
-/// second of machine time, and each later path after a few thousand entries, where 100 000
-/// left the short jobs interpreted and 4096 compiles the same code at a little more cost.
-/// Machines of the same program pick the code up after a few entries.
-pub const DEFAULT_JIT_THRESHOLD: u32 = 16_384;
+/// few hundred thousand iterations each) the first function compiles in the first job's first
+/// tenth of a second of machine time, and each later path after a thousand entries; 100 000
+/// left the short jobs interpreted, and 2048 to 16 384 give the same rate within the host's
+/// swing (`interp suite --jit-threshold N`). Machines of the same program pick the code up
+/// after a few entries.
+pub const DEFAULT_JIT_THRESHOLD: u32 = 8_192;
 
 impl Default for Options {
     fn default() -> Options {
