@@ -44,9 +44,9 @@
 //! after a block's first lookup (which stage holds a lookup, how many clocks keep it busy), so
 //! a table word costs a load and a few moves.
 //!
-//! Cranelift compiles without its optimizer (`opt_level = none`): on the suite, compiling is
-//! most of what a job's first run of a path costs, and the optimizer doubled it for less than
-//! a fifth of the code's speed.
+//! Cranelift's optimizer (the egraph pass) runs on a program's first function only, its main
+//! loop; the later ones compile without it (`opt_level = none`): on the suite, compiling is
+//! most of what a job's first run of a path costs.
 //!
 //! Only the 32-bit board with the single-stage pipeline (table latency 2) is compiled; other
 //! configurations keep the interpreter. Machines of the same program (the same decoded words,
