@@ -1,7 +1,8 @@
 //! `cargo bench -p interp --bench emulation`: how fast the emulator runs the interpolator, per
 //! profile, on one long job of the default suite run again and again in one process (as the
-//! suite's machines share their compiled code): the first run (it interprets until its blocks
-//! are hot, and compiles), then the steady rate, with and without the iteration meter.
+//! suite's machines share their compiled code): the first run without an observer and the
+//! first with the iteration meter (each interprets until its blocks are hot, and compiles: the
+//! marks are part of the code), then the steady rate of the later runs, with and without it.
 //!
 //! `EMU_JOB` picks another job of the default suite; `EMU_RUNS` the runs per profile.
 
@@ -24,7 +25,7 @@ fn main() {
     let runs: usize = std::env::var("EMU_RUNS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(if quick { 2 } else { 7 })
+        .unwrap_or(if quick { 2 } else { 8 })
         .max(2);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let Some(job) = robot::job::default_suite()
@@ -53,9 +54,16 @@ fn main() {
             }
             .expect("the run");
             let rate = r.cycles as f64 / r.wall_seconds / 1e6;
-            if run == 0 {
+            // The marks are part of the compiled code's key: the first run of each kind
+            // compiles its program.
+            if run < 2 {
+                let kind = if metered {
+                    "iteration meter"
+                } else {
+                    "no observer"
+                };
                 println!(
-                    "{profile} {job_name}: first run {rate:.1} M cycles/s ({} cycles, {:.0}% native, {:.3} s of {:.3} s compiling)",
+                    "{profile} {job_name}: first run ({kind}) {rate:.1} M cycles/s ({} cycles, {:.0}% native, {:.3} s of {:.3} s compiling)",
                     r.cycles,
                     r.jit.cycles as f64 * 100.0 / r.cycles.max(1) as f64,
                     r.jit.compile_time.as_secs_f64(),
