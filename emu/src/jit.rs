@@ -1277,23 +1277,39 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
         self.b.ins().brif(passed, edge, &[], then, &[]);
         self.enter(edge);
+        self.tick_edge(None);
+        self.b.ins().jump(head, &[]);
+    }
+
+    /// A tick edge's effects: the `TICK` input sets, an idle word's count restarts, the next
+    /// edge moves on by the period; where `passed` holds (an i8), or at once without one.
+    fn tick_edge(&mut self, passed: Option<Value>) {
         let live = self.b.use_var(self.live);
-        let live = self
+        let ticked = self
             .b
             .ins()
             .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
-        self.b.def_var(self.live, live);
-        let zero = self.c32(0);
-        self.b.def_var(self.idle, zero);
+        let tick = self.b.use_var(self.tick);
         let period = self.b.ins().load(
             types::I64,
             fixed(),
             self.st,
             offset_of!(State, period) as i32,
         );
-        let tick = self.b.ins().iadd(tick, period);
+        let next = self.b.ins().iadd(tick, period);
+        let idle = self.b.use_var(self.idle);
+        let zero = self.c32(0);
+        let (live, tick, idle) = match passed {
+            Some(p) => (
+                self.b.ins().select(p, ticked, live),
+                self.b.ins().select(p, next, tick),
+                self.b.ins().select(p, zero, idle),
+            ),
+            None => (ticked, next, zero),
+        };
+        self.b.def_var(self.live, live);
         self.b.def_var(self.tick, tick);
-        self.b.ins().jump(head, &[]);
+        self.b.def_var(self.idle, idle);
     }
 
     /// One block of the function: its check (the ticks passed, then the budget must hold it,
@@ -1308,26 +1324,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let base = self.b.use_var(self.base);
         let tick = self.b.use_var(self.tick);
         let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
-        let live = self.b.use_var(self.live);
-        let ticked = self
-            .b
-            .ins()
-            .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
-        let live = self.b.ins().select(passed, ticked, live);
-        self.b.def_var(self.live, live);
-        let period = self.b.ins().load(
-            types::I64,
-            fixed(),
-            self.st,
-            offset_of!(State, period) as i32,
-        );
-        let next_tick = self.b.ins().iadd(tick, period);
-        let tick = self.b.ins().select(passed, next_tick, tick);
-        self.b.def_var(self.tick, tick);
-        let idle = self.b.use_var(self.idle);
-        let zero = self.c32(0);
-        let idle = self.b.ins().select(passed, zero, idle);
-        self.b.def_var(self.idle, idle);
+        self.tick_edge(Some(passed));
+        let tick = self.b.use_var(self.tick);
         let left = self.b.ins().isub(self.budget, base);
         let mut whole = self
             .b
@@ -1532,11 +1530,17 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// after this is the other case's.
     fn go_when(&mut self, next: Value, t: u16, k: u64, strobe: bool) {
         let is = self.b.ins().icmp_imm_u(IntCC::Equal, next, i64::from(t));
+        self.when(is, |e| e.go(t, k, strobe));
+    }
+
+    /// Where `cond` holds, the code `then` emits (which ends its block); the code after this
+    /// is the other case's.
+    fn when(&mut self, cond: Value, then: impl FnOnce(&mut Self)) {
         let here = self.b.create_block();
         let other = self.b.create_block();
-        self.b.ins().brif(is, here, &[], other, &[]);
+        self.b.ins().brif(cond, here, &[], other, &[]);
         self.enter(here);
-        self.go(t, k, strobe);
+        then(self);
         self.enter(other);
     }
 
@@ -1547,12 +1551,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     fn go(&mut self, next: u16, k: u64, strobe: bool) {
         if strobe {
             let full = self.clock_strobe(k, |e| e.leave(LEFT | STROBE | u64::from(next) << 16, k));
-            let out = self.b.create_block();
-            let on = self.b.create_block();
-            self.b.ins().brif(full, out, &[], on, &[]);
-            self.enter(out);
-            self.leave(LEFT | u64::from(next) << 16, k);
-            self.enter(on);
+            self.when(full, |e| e.leave(LEFT | u64::from(next) << 16, k));
         }
         self.transfer(next, k);
     }
@@ -1568,12 +1567,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.st,
             offset_of!(State, batch) as i32,
         );
-        let hooked = self.b.create_block();
-        let other = self.b.create_block();
-        self.b.ins().brif(batch, hooked, &[], other, &[]);
-        self.enter(other);
-        back(self);
-        self.enter(hooked);
+        let unbatched = self.b.ins().icmp_imm_u(IntCC::Equal, batch, 0);
+        self.when(unbatched, back);
         let base = self.b.use_var(self.base);
         let cycle = self.b.ins().iadd_imm_s(base, k as i64 - 1);
         let f = self.pointer(offset_of!(State, strobe));
@@ -1835,12 +1830,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             Err(next) if !candidates.is_empty() => {
                 if strobe {
                     let full = self.clock_strobe(k, |e| e.leave_to(next, k, LEFT | STROBE));
-                    let out = self.b.create_block();
-                    let on = self.b.create_block();
-                    self.b.ins().brif(full, out, &[], on, &[]);
-                    self.enter(out);
-                    self.leave_to(next, k, LEFT);
-                    self.enter(on);
+                    self.when(full, |e| e.leave_to(next, k, LEFT));
                 }
                 // The strobe (if any) has clocked: the candidates go on without it.
                 if action & 7 == Y_F {
