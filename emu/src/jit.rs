@@ -246,15 +246,13 @@ pub(crate) struct Compiled {
 unsafe impl Send for Compiled {}
 
 impl Compiled {
-    /// Runs the block on `state`.
+    /// Runs the function on `state`, from the block at `State::entry`.
     ///
     /// The caller fills `state` from the machine for the stretch (every pointer to live storage
     /// of the sizes [`State`] documents, the sockets of the tables this block was compiled with)
-    /// and takes the scalars back afterwards.
+    /// and takes the scalars back afterwards. The strobes go through `hooks`, and the mark
+    /// events of the words the code runs are appended to `events`.
     #[inline]
-    ///
-    ///
-    /// The mark events of the words the code runs are appended to `events`.
     pub(crate) fn call(
         &self,
         state: &mut State,
