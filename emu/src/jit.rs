@@ -170,20 +170,25 @@ pub(crate) trait Callbacks {
 /// The bit of a callback's answer that asks the code to return to the fast loop.
 pub(crate) const FULL_SHIFT: u32 = 31;
 
-/// `State::strobe`: the call's [`Callbacks::strobe`].
+/// `State::strobe`: the call's [`Callbacks::strobe`], made for its type (no dynamic call).
 ///
 /// # Safety
 /// `state` is the state of a running [`Compiled::call`], whose `hooks` points at that call's
-/// `&mut dyn Callbacks`.
-unsafe extern "C" fn strobe_hook(state: *mut State, cycle: u64) -> u32 {
+/// callbacks, a `C`.
+unsafe extern "C" fn strobe_hook<C: Callbacks>(state: *mut State, cycle: u64) -> u32 {
     // SAFETY: the compiled code passes the state of its call (the caller's contract), alive
     // and not otherwise used while the code waits for this; `hooks` is the call's callbacks,
     // borrowed by `Compiled::call` for the call.
     unsafe {
         let state = &mut *state;
-        let hooks = &mut **state.hooks.cast::<&mut dyn Callbacks>();
+        let hooks = &mut *state.hooks.cast::<C>();
         hooks.strobe(cycle, &mut state.latch_word, state.marks_len as usize)
     }
+}
+
+/// The address of [`strobe_hook`] for the type of `hooks`.
+fn strobe_hook_of<C: Callbacks>(_hooks: &C) -> usize {
+    strobe_hook::<C> as *const () as usize
 }
 
 /// The room for mark events a call gets: the code returns when it has less than two left (the
@@ -256,12 +261,11 @@ impl Compiled {
     pub(crate) fn call(
         &self,
         state: &mut State,
-        hooks: &mut dyn Callbacks,
+        hooks: &mut impl Callbacks,
         events: &mut Vec<crate::mark::MarkEvent>,
     ) -> u64 {
-        let mut hooks = hooks;
-        state.hooks = (&raw mut hooks).cast();
-        state.strobe = strobe_hook as *const () as usize;
+        state.hooks = (&raw mut *hooks).cast();
+        state.strobe = strobe_hook_of(&*hooks);
         events.reserve(MARK_ROOM);
         state.marks = events.as_mut_ptr();
         state.marks_len = events.len() as u64;
