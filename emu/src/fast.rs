@@ -46,7 +46,6 @@ use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
 use crate::mark;
 use crate::observe::Observer;
 use crate::pipe::{self, Pipe, Stage};
-#[cfg(debug_assertions)]
 use crate::step::count_steps;
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
@@ -326,46 +325,12 @@ impl Core<'_> {
     /// block, so the next word is the first to see them).
     #[inline(never)]
     fn strobe(&mut self, cycle: u64) -> StepEvent {
-        // `StepFormer::strobe` and `count_steps`, formed in registers and stored once: the
-        // latches and counters are not read back from memory right after their narrow stores
-        // (which the host cannot forward to a wider load).
-        #[cfg(debug_assertions)]
-        let (mut former, mut angles) = (*self.steps, self.angles.clone());
-        let mut steps = [0i8; JOINTS];
-        let mut moved = false;
-        let mut counters = self.angles.counters;
-        if !self.hold {
-            let n = self.angles.n;
-            for (j, step) in steps.iter_mut().enumerate() {
-                let err = self.steps.err[j];
-                let s = if self.steps.lever_neg[j] { err } else { -err };
-                *step = s;
-                let c = counters[j];
-                counters[j] = match s {
-                    1 if c + 1 >= n => 0,
-                    1 => c + 1,
-                    -1 if c == 0 => n - 1,
-                    -1 => c - 1,
-                    _ => c,
-                };
-                moved |= s != 0;
-            }
-        }
-        self.steps.err = [0; JOINTS];
-        self.steps.latch = steps;
-        if moved {
-            self.angles.counters = counters;
+        let steps = self.steps.strobe(self.hold);
+        if steps != [0; JOINTS] {
+            let counters = count_steps(self.angles, &steps);
             self.sums = angle_sums(&counters);
             self.moved = true;
             self.live = (self.live & !ANGLE_BITS) | angle_bits(self.angles);
-        }
-        #[cfg(debug_assertions)]
-        {
-            let expected = former.strobe(self.hold);
-            count_steps(&mut angles, &expected);
-            debug_assert_eq!(steps, expected, "the step strobe");
-            debug_assert_eq!(*self.steps, former, "the step former");
-            debug_assert_eq!(self.angles.counters, angles.counters, "the angle counters");
         }
         StepEvent { cycle, steps }
     }

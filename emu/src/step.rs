@@ -386,27 +386,24 @@ impl Machine {
     }
 }
 
-/// The angle counters count the strobed steps, modulo a turn.
+/// The angle counters count the strobed steps, modulo a turn; returns the new counts (formed
+/// in registers and stored once, so a reader right after does not stall on narrow stores).
 #[inline]
-pub(crate) fn count_steps(angles: &mut AngleUnit, steps: &[i8; isa::machine::JOINTS]) {
+pub(crate) fn count_steps(
+    angles: &mut AngleUnit,
+    steps: &[i8; isa::machine::JOINTS],
+) -> [u32; isa::machine::JOINTS] {
     let n = angles.n;
-    for (c, &s) in angles.counters.iter_mut().zip(steps) {
+    let mut counters = angles.counters;
+    for (c, &s) in counters.iter_mut().zip(steps) {
         *c = match s {
-            1 => {
-                if *c + 1 >= n {
-                    0
-                } else {
-                    *c + 1
-                }
-            }
-            -1 => {
-                if *c == 0 {
-                    n - 1
-                } else {
-                    *c - 1
-                }
-            }
+            1 if *c + 1 >= n => 0,
+            1 => *c + 1,
+            -1 if *c == 0 => n - 1,
+            -1 => *c - 1,
             _ => *c,
         };
     }
+    angles.counters = counters;
+    counters
 }

@@ -502,12 +502,18 @@ impl StepFormer {
     /// signs clear, and the returned steps are what the angle counters count.
     #[inline]
     pub fn strobe(&mut self, hold: bool) -> [i8; JOINTS] {
-        for j in 0..JOINTS {
-            let lever = if self.lever_neg[j] { -1 } else { 1 };
-            self.latch[j] = if hold { 0 } else { -lever * self.err[j] };
-            self.err[j] = 0;
+        // Formed in registers and stored once (an emulator reads the steps right after: a
+        // wider load of bytes just stored one by one stalls the host).
+        let mut latch = [0; JOINTS];
+        if !hold {
+            for (j, step) in latch.iter_mut().enumerate() {
+                let lever = if self.lever_neg[j] { -1 } else { 1 };
+                *step = -lever * self.err[j];
+            }
         }
-        self.latch
+        self.err = [0; JOINTS];
+        self.latch = latch;
+        latch
     }
 
     /// The step latch as the D bus reads it: two bits per joint from bit 0 (joint 1): bit 0 a step,
