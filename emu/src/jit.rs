@@ -947,7 +947,10 @@ struct Emitter<'f, 'p> {
     turn: u32,
     sr: Variable,
     data: Variable,
+    /// The single stage's low half (`Stage::bits` below `WORD_SHIFT`: its index and table).
     sole: Variable,
+    /// Its word (`Stage::bits` from `WORD_SHIFT`).
+    sole_word: Variable,
     busy: Variable,
     live: Variable,
     reg: Variable,
@@ -1027,7 +1030,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let st = b.block_params(entry)[0];
         let sr = b.declare_var(types::I32);
         let data = b.declare_var(types::I32);
-        let sole = b.declare_var(types::I64);
+        let sole = b.declare_var(types::I32);
+        let sole_word = b.declare_var(types::I32);
         let busy = b.declare_var(types::I32);
         let live = b.declare_var(types::I32);
         let reg = b.declare_var(types::I32);
@@ -1096,6 +1100,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             sr,
             data,
             sole,
+            sole_word,
             busy,
             live,
             reg,
@@ -1147,8 +1152,12 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The 32-bit scalars of `State` held in variables for the call, with their offsets: loaded
     /// at the entry, stored at the exit.
-    fn scalars(&self) -> [(Variable, usize); 7] {
+    fn scalars(&self) -> [(Variable, usize); 9] {
+        // `State::sole` as its two halves (little-endian: the low one first).
+        const _: () = assert!(Stage::WORD_SHIFT == 32 && cfg!(target_endian = "little"));
         [
+            (self.sole, offset_of!(State, sole)),
+            (self.sole_word, offset_of!(State, sole) + 4),
             (self.sr, offset_of!(State, sr)),
             (self.data, offset_of!(State, data)),
             (self.busy, offset_of!(State, busy)),
@@ -1170,13 +1179,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let v = self.field(types::I32, off);
             self.b.def_var(var, v);
         }
-        for (var, off) in [
-            (self.sole, offset_of!(State, sole)),
-            (self.tick, offset_of!(State, tick)),
-        ] {
-            let v = self.field(types::I64, off);
-            self.b.def_var(var, v);
-        }
+        let tick = self.field(types::I64, offset_of!(State, tick));
+        self.b.def_var(self.tick, tick);
         // A function that another one's call goes on in (`Compiled::call`) counts on from it.
         let done = self.field(types::I64, offset_of!(State, done));
         self.b.def_var(self.base, done);
@@ -1942,13 +1946,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let v = self.b.use_var(var);
             self.set_field(v, off);
         }
-        for (var, off) in [
-            (self.sole, offset_of!(State, sole)),
-            (self.tick, offset_of!(State, tick)),
-        ] {
-            let v = self.b.use_var(var);
-            self.set_field(v, off);
-        }
+        let tick = self.b.use_var(self.tick);
+        self.set_field(tick, offset_of!(State, tick));
         self.set_field(done, offset_of!(State, done));
     }
 
@@ -2456,20 +2455,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let at = self.b.ins().ishl_imm_s(index64, 2);
             let at = self.b.ins().iadd(socket, at);
             let word = self.b.ins().load(types::I32, fixed(), at, 0);
-            // `Stage::read(tab, index, word)`.
-            let word64 = self.b.ins().uextend(types::I64, word);
-            let word64 = self
-                .b
-                .ins()
-                .ishl_imm_s(word64, i64::from(Stage::WORD_SHIFT));
+            // `Stage::read(tab, index, word)`, in its two halves.
             let address = self.b.ins().band_imm_s(index, i64::from(Stage::INDEX_MASK));
-            let address = self.b.ins().uextend(types::I64, address);
-            let stage = self.b.ins().bor(word64, address);
-            let stage = self
+            let low = self
                 .b
                 .ins()
-                .bor_imm_s(stage, i64::from(op.tab & 15) << Stage::TAB_SHIFT);
-            self.b.def_var(self.sole, stage);
+                .bor_imm_s(address, i64::from(op.tab & 15) << Stage::TAB_SHIFT);
+            self.b.def_var(self.sole, low);
+            self.b.def_var(self.sole_word, word);
             let busy = self.c32(1);
             self.b.def_var(self.busy, busy);
             self.pipe = PipeKnown {
@@ -2494,8 +2487,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     let tab = self.b.ins().band_imm_s(tab, 15);
                     let has = self.b.ins().icmp_imm_s(IntCC::NotEqual, tab, 0);
                     let load = self.b.ins().band(is_busy, has);
-                    let word = self.b.ins().ushr_imm_s(sole, i64::from(Stage::WORD_SHIFT));
-                    let word = self.b.ins().ireduce(types::I32, word);
+                    let word = self.b.use_var(self.sole_word);
                     let data = self.b.use_var(self.data);
                     let data = self.b.ins().select(load, word, data);
                     self.b.def_var(self.data, data);
@@ -2516,12 +2508,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// The data register loads the stage's word (`Stage::load`; no stage in a block faults):
     /// unconditionally when the stage is known to hold a lookup, else when it does.
     fn load_data(&mut self, known_lookup: bool) {
-        let sole = self.b.use_var(self.sole);
-        let word = self.b.ins().ushr_imm_s(sole, i64::from(Stage::WORD_SHIFT));
-        let word = self.b.ins().ireduce(types::I32, word);
+        let word = self.b.use_var(self.sole_word);
         if known_lookup {
             self.b.def_var(self.data, word);
         } else {
+            let sole = self.b.use_var(self.sole);
             let tab = self.b.ins().ushr_imm_s(sole, i64::from(Stage::TAB_SHIFT));
             let tab = self.b.ins().band_imm_s(tab, 15);
             let data = self.b.use_var(self.data);

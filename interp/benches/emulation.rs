@@ -5,6 +5,11 @@
 //! marks are part of the code), then the steady rate of the later runs, with and without it.
 //!
 //! `EMU_JOB` picks another job of the default suite; `EMU_RUNS` the runs per profile.
+//! `EMU_JOB=suite` runs the main job's jobs instead (the default suite and its 20 random ones),
+//! one after another on one thread, each on a new machine with the iteration meter as the
+//! suite runs them, for `EMU_RUNS` rounds: the first round compiles as the suite does, the later
+//! ones find every function compiled. Each round's rate is its cycles over the sum of its runs'
+//! host time, the suite's figure.
 
 use interp::harness::{IterationMeter, Microprogram, job_words, run_words_with};
 use robot::kinematics::Geometry;
@@ -28,6 +33,10 @@ fn main() {
         .unwrap_or(if quick { 2 } else { 8 })
         .max(2);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    if job_name == "suite" {
+        suite_rounds(&root, runs);
+        return;
+    }
     let Some(job) = robot::job::default_suite()
         .into_iter()
         .find(|j| j.name == job_name)
@@ -85,6 +94,53 @@ fn main() {
             "{profile} {job_name}: later runs, no observer {} M cycles/s; iteration meter {} M cycles/s (the 5 MHz machine: 5.0)",
             show(&steady.0),
             show(&steady.1)
+        );
+    }
+}
+
+/// `EMU_JOB=suite`: the main job's jobs in rounds on one thread (see the module's doc).
+fn suite_rounds(root: &Path, rounds: usize) {
+    let mut jobs = robot::job::default_suite();
+    jobs.extend(interp::design::random_set(20, 1985, 500.0));
+    for profile in ["paper", "precision"] {
+        let p = Profile::builtin(profile).expect("a built-in profile");
+        let model = Interpolator::new(Geometry::PAPER, &p).expect("the profile's model");
+        let program = Microprogram::assemble(root, profile).expect("the microprogram");
+        let period = u64::from(p.cycles_per_iteration());
+        let mut shown = Vec::new();
+        for _ in 0..rounds {
+            let (mut cycles, mut seconds, mut compiling) = (0u64, 0.0, 0.0);
+            for job in &jobs {
+                let words = job_words(job, &model, &program).expect("the job's words");
+                let run = model
+                    .run(job, robot::track::Form::Fixed)
+                    .expect("the model");
+                let limit = (run.records.len() as u64 + 100) * 4 * period + 100_000;
+                let mut meter = IterationMeter::new(&program).expect("the meter");
+                let r = run_words_with(
+                    &program,
+                    &model,
+                    words,
+                    limit,
+                    &mut meter,
+                    emu::Options::strict(),
+                )
+                .expect("the run");
+                cycles += r.cycles;
+                seconds += r.wall_seconds;
+                compiling += r.jit.compile_time.as_secs_f64();
+            }
+            shown.push(format!(
+                "{:.1} ({:.3} of {:.3} s compiling)",
+                cycles as f64 / seconds / 1e6,
+                compiling,
+                seconds
+            ));
+        }
+        println!(
+            "{profile} suite, {} jobs on one thread, rounds: {} M cycles/s (the 5 MHz machine: 5.0)",
+            jobs.len(),
+            shown.join(", ")
         );
     }
 }
