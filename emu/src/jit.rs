@@ -9,8 +9,9 @@
 //! table over the program's return points). So one function holds a whole tracking iteration
 //! and runs on from iteration to iteration:
 //!
-//! - the timer's tick edges are clocked between blocks (a block that reads `TICK` or
-//!   acknowledges it must end by the next edge, else the fast loop runs it);
+//! - the timer's tick edges are clocked at the blocks that read `TICK` or acknowledge it (all
+//!   that passed since the last such block; such a block must end by the next edge, else the
+//!   fast loop runs it) and at the exit, where they go back to the loop;
 //! - an idle word that has looped on itself `LATENCY + 1` times moves the cycle count to the
 //!   next tick edge, as the fast loop does;
 //! - the mark events of the words it runs are appended to a buffer the fast loop hands over;
@@ -1283,15 +1284,15 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
         self.b.ins().brif(passed, edge, &[], then, &[]);
         self.enter(edge);
-        self.tick_edge(None);
+        self.tick_edge();
         self.b.ins().jump(head, &[]);
     }
 
     /// A tick edge's effects: the `TICK` input sets, an idle word's count restarts, the next
-    /// edge moves on by the period; where `passed` holds (an i8), or at once without one.
-    fn tick_edge(&mut self, passed: Option<Value>) {
+    /// edge moves on by the period.
+    fn tick_edge(&mut self) {
         let live = self.b.use_var(self.live);
-        let ticked = self
+        let live = self
             .b
             .ins()
             .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
@@ -1302,43 +1303,37 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.st,
             offset_of!(State, period) as i32,
         );
-        let next = self.b.ins().iadd(tick, period);
-        let idle = self.b.use_var(self.idle);
-        let zero = self.c32(0);
-        let (live, tick, idle) = match passed {
-            Some(p) => (
-                self.b.ins().select(p, ticked, live),
-                self.b.ins().select(p, next, tick),
-                self.b.ins().select(p, zero, idle),
-            ),
-            None => (ticked, next, zero),
-        };
+        let tick = self.b.ins().iadd(tick, period);
+        let idle = self.c32(0);
         self.b.def_var(self.live, live);
         self.b.def_var(self.tick, tick);
         self.b.def_var(self.idle, idle);
     }
 
-    /// One block of the function: its check (the ticks passed, then the budget must hold it,
-    /// and where a word of it reads the `TICK` input or acknowledges it, the next tick edge may
+    /// One block of the function: its check (the budget must hold it; where a word of it reads
+    /// the `TICK` input or acknowledges it, the tick edges passed first, and the next one may
     /// come only after its last word), the mark events of entering it, its words.
     fn block(&mut self, address: u16, words: &[Op]) {
         let site = self.sites[&address];
         let len = words.len() as i64;
         self.b.switch_to_block(site.check);
-        // A tick edge passed (one: a second one in a block shorter than the period moves the
-        // count on at the next check, or at the exit).
+        let reads = words.iter().any(reads_tick);
+        if reads {
+            // The tick edges passed by now. Only the blocks that read the `TICK` input (or
+            // acknowledge it) and the exit need them: the others leave them to the next one.
+            let on = self.b.create_block();
+            self.ticks(on);
+            self.b.switch_to_block(on);
+        }
         let base = self.b.use_var(self.base);
-        let tick = self.b.use_var(self.tick);
-        let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
-        self.tick_edge(Some(passed));
-        let tick = self.b.use_var(self.tick);
         let left = self.b.ins().isub(self.budget, base);
         let mut whole = self
             .b
             .ins()
             .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, len);
-        if words.iter().any(reads_tick) {
+        if reads {
             // Its last word's edge comes at the tick edge at the latest.
+            let tick = self.b.use_var(self.tick);
             let before = self.b.ins().isub(tick, base);
             let before = self
                 .b
