@@ -99,8 +99,17 @@ struct Hooks<'a, 'm> {
 
 impl crate::jit::Callbacks for Hooks<'_, '_> {
     /// `Core::strobe`, its event kept after the call's first `marks` mark events.
-    fn strobe(&mut self, cycle: u64, latch_word: &mut u32, marks: usize) -> u32 {
+    fn strobe(
+        &mut self,
+        cycle: u64,
+        latch_word: &mut u32,
+        sums: &mut [u32; 16],
+        marks: usize,
+    ) -> u32 {
         let event = self.core.strobe(self.start + cycle);
+        if event.steps != [0; JOINTS] {
+            *sums = self.core.sums;
+        }
         if self.reads_steps {
             *latch_word = self.core.steps.latch_word();
         }
@@ -351,15 +360,15 @@ impl Core<'_> {
             unreachable!("the JIT runs 32-bit words only")
         };
         let mut state = crate::jit::State {
-            ram: ram.as_mut_ptr(),
-            q,
-            sums: self.sums.as_ptr(),
-            k: self.angles.k.as_ptr(),
+            ram: *ram,
+            q: *q,
+            sums: self.sums,
+            k: self.angles.k,
             counters: self.angles.counters.as_ptr(),
             scratch: self.scratch.words.as_mut_ptr(),
             err: self.steps.err.as_mut_ptr(),
             lever: self.steps.lever_neg.as_mut_ptr(),
-            sockets: self.socket_ptrs.as_ptr(),
+            sockets: self.socket_ptrs,
             sole: self.sole.bits(),
             latch_word: if block.reads_steps {
                 self.steps.latch_word()
@@ -402,6 +411,10 @@ impl Core<'_> {
             state.done <= budget && (state.done >= 1 || crate::jit::not_entered(outcome)),
             "the compiled block's budget"
         );
+        if let Some((ram, q)) = self.alu.words_mut_32() {
+            *ram = state.ram;
+            *q = state.q;
+        }
         self.sr = state.sr as u8;
         self.data = state.data;
         self.table_busy = state.busy;
@@ -581,22 +594,25 @@ pub(crate) const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
 /// subtractions: the counters are below the turn), as every strobe that steps a joint needs it.
 #[inline]
 fn angle_bits(angles: &AngleUnit) -> u16 {
-    let n = u64::from(angles.n);
-    let t1 = u64::from(angles.counters[0]);
+    let n = angles.n;
     let half = n / 2;
+    let t1 = angles.counters[0];
+    // Two subtractions at most, without a jump (a count is below `n`, at most `2 half + 1`).
     let mut m = t1;
     if half != 0 {
-        while m >= half {
-            m -= half;
-        }
+        m -= if m >= half { half } else { 0 };
+        m -= if m >= half { half } else { 0 };
     }
-    let t1xy = 8 * m > n && 8 * m < 3 * n;
-    let s1neg = 2 * t1 > n;
-    let c1neg = 4 * t1 > n && 4 * t1 < 3 * n;
+    let (n64, m, t1) = (u64::from(n), u64::from(m), u64::from(t1));
+    let t1xy = (8 * m > n64) & (8 * m < 3 * n64);
+    let s1neg = 2 * t1 > n64;
+    let c1neg = (4 * t1 > n64) & (4 * t1 < 3 * n64);
+    // `AngleUnit::signed` per joint against its limits, every joint at once (no jump).
     let mut limit = false;
     for j in 0..JOINTS {
-        let a = angles.signed(angles.counters[j]);
-        limit |= a < angles.limit_lo[j] || a > angles.limit_hi[j];
+        let c = angles.counters[j];
+        let a = c as i32 - if c > half { n as i32 } else { 0 };
+        limit |= (a < angles.limit_lo[j]) | (a > angles.limit_hi[j]);
     }
     debug_assert_eq!(
         (t1xy, s1neg, c1neg, limit),

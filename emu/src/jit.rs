@@ -27,10 +27,12 @@
 //! takes later: the other half of a circle, a switch's rarer region) hold only the blocks the
 //! earlier ones do not.
 //!
-//! The function works on a [`State`] the loop fills for the call: pointers to the Am2901's RAM
-//! and Q (`FastAlu::words_mut_32`), the angle sums and K registers, the angle counters, the
-//! scratchpad, the step former's latches, the table sockets, the Am2910's stack and the
-//! machine's functions, and by value the status register, the table data register, the single
+//! The function works on a [`State`] the loop fills for the call: copies of the Am2901's RAM
+//! and Q (`FastAlu::words_mut_32`, copied back after the call), the angle sums (the strobe
+//! callback keeps them), the K registers and the table sockets' pointers, all at fixed offsets
+//! from the state's address (the one pointer the code holds); pointers to the angle counters,
+//! the scratchpad, the step former's latches, the Am2910's stack and the machine's functions,
+//! loaded where a word uses them; and by value the status register, the table data register, the single
 //! pipeline stage, `table_busy`, the live bits, the Am2910's register and stack pointer, the
 //! next tick edge. It executes the words one by one as `Core::datapath` does, its guards as
 //! the loop does (the case from the status before the guard's edge and the register, the
@@ -81,14 +83,17 @@ use std::sync::{Arc, Mutex, PoisonError};
 /// What a compiled block reads and writes, filled by the fast loop for one call.
 #[repr(C)]
 pub(crate) struct State {
-    /// The Am2901's sixteen RAM words.
-    pub ram: *mut u32,
-    /// Its Q register.
-    pub q: *mut u32,
-    /// `Core::sums`, by `AngleSel` code (16 words).
-    pub sums: *const u32,
-    /// The K registers (`KREGS` words).
-    pub k: *const u32,
+    /// In and out: the Am2901's sixteen RAM words (first: a word is at the state's address
+    /// plus four times its number).
+    pub ram: [u32; 16],
+    /// In and out: its Q register.
+    pub q: u32,
+    /// `Core::sums`, by `AngleSel` code; the strobe callback keeps them up to date.
+    pub sums: [u32; 16],
+    /// The K registers.
+    pub k: [u32; isa::machine::KREGS],
+    /// The table sockets' words by table number (null for an empty socket).
+    pub sockets: [*const i32; 16],
     /// The angle counters (`JOINTS` words), for `dsrc=ANG`.
     pub counters: *const u32,
     /// The scratchpad's words (`SCRATCH_WORDS`).
@@ -97,8 +102,6 @@ pub(crate) struct State {
     pub err: *mut i8,
     /// Its lever latches (`JOINTS` bools).
     pub lever: *mut bool,
-    /// The table sockets' words by table number (16 pointers; null for an empty socket).
-    pub sockets: *const *const i32,
     /// The single stage of the table pipeline (`pipe::Stage::bits`).
     pub sole: u64,
     /// The step latch as `StepFormer::latch_word` gives it (`dsrc=STEPS`).
@@ -162,10 +165,16 @@ pub(crate) struct State {
 pub(crate) trait Callbacks {
     /// Clocks the strobe of the word executing in cycle `cycle` (from the call's first), after
     /// `marks` mark events of the call: the step latch loads (its word into `latch_word`), the
-    /// counters count, the angle sums follow, the event is kept for the host. Returns the angle
-    /// unit's live bits, with bit [`FULL_SHIFT`] set when the call should return (its buffer
-    /// is full).
-    fn strobe(&mut self, cycle: u64, latch_word: &mut u32, marks: usize) -> u32;
+    /// counters count, the angle sums follow (into `sums`), the event is kept for the host.
+    /// Returns the angle unit's live bits, with bit [`FULL_SHIFT`] set when the call should
+    /// return (its buffer is full).
+    fn strobe(
+        &mut self,
+        cycle: u64,
+        latch_word: &mut u32,
+        sums: &mut [u32; 16],
+        marks: usize,
+    ) -> u32;
 }
 
 /// The bit of a callback's answer that asks the code to return to the fast loop.
@@ -183,7 +192,12 @@ unsafe extern "C" fn strobe_hook<C: Callbacks>(state: *mut State, cycle: u64) ->
     unsafe {
         let state = &mut *state;
         let hooks = &mut *state.hooks.cast::<C>();
-        hooks.strobe(cycle, &mut state.latch_word, state.marks_len as usize)
+        hooks.strobe(
+            cycle,
+            &mut state.latch_word,
+            &mut state.sums,
+            state.marks_len as usize,
+        )
     }
 }
 
@@ -917,18 +931,6 @@ impl<'p> Program<'p> {
     }
 }
 
-/// The pointers of `State` the words use, loaded once at the function's entry (the sockets'
-/// for the tables the program's key says are plugged in).
-struct Ptrs {
-    sums: Value,
-    k: Value,
-    counters: Value,
-    scratch: Value,
-    err: Value,
-    lever: Value,
-    sockets: [Value; 16],
-}
-
 /// A block of the function: where transfers to it check the budget, and its words.
 #[derive(Clone, Copy)]
 struct Site {
@@ -941,10 +943,7 @@ struct Emitter<'f, 'p> {
     b: FunctionBuilder<'f>,
     ptr: types::Type,
     st: Value,
-    ram_ptr: Value,
-    q_ptr: Value,
     budget: Value,
-    ptrs: Ptrs,
     turn: u32,
     sr: Variable,
     data: Variable,
@@ -1005,8 +1004,19 @@ fn fixed() -> MemFlagsData {
     MemFlagsData::trusted().with_readonly().with_can_move()
 }
 
+/// Where RAM word `r` is in `State`.
+fn ram_offset(r: usize) -> i32 {
+    (offset_of!(State, ram) + (r & 15) * 4) as i32
+}
+
 fn mem() -> MemFlagsData {
     MemFlagsData::trusted()
+}
+
+/// `State`'s fields that hold during a call, loaded where a word uses them (not moved: each
+/// stays one load at its use, no value held across the function).
+fn held() -> MemFlagsData {
+    MemFlagsData::trusted().with_readonly()
 }
 
 /// Memory that the strobe callback changes (the angle counters and sums): plain loads, which
@@ -1047,43 +1057,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let chain = b.create_block();
         b.append_block_param(chain, types::I32);
         let tail_sig = b.import_signature(tail_signature(ptr));
-        let ram_ptr = b
-            .ins()
-            .load(ptr, fixed(), st, offset_of!(State, ram) as i32);
-        let q_ptr = b.ins().load(ptr, fixed(), st, offset_of!(State, q) as i32);
         let budget = b
             .ins()
             .load(types::I64, fixed(), st, offset_of!(State, budget) as i32);
-        let mut field = |offset: usize| b.ins().load(ptr, fixed(), st, offset as i32);
-        let (sums, k, counters) = (
-            field(offset_of!(State, sums)),
-            field(offset_of!(State, k)),
-            field(offset_of!(State, counters)),
-        );
-        let (scratch, err, lever) = (
-            field(offset_of!(State, scratch)),
-            field(offset_of!(State, err)),
-            field(offset_of!(State, lever)),
-        );
-        let table = field(offset_of!(State, sockets));
-        let null = b.ins().iconst(ptr, 0);
-        let sockets = core::array::from_fn(|tab| {
-            if program.loaded[tab] {
-                b.ins()
-                    .load(ptr, fixed(), table, (tab * ptr.bytes() as usize) as i32)
-            } else {
-                null
-            }
-        });
-        let ptrs = Ptrs {
-            sums,
-            k,
-            counters,
-            scratch,
-            err,
-            lever,
-            sockets,
-        };
         let mut strobe = cranelift_codegen::ir::Signature::new(call_conv);
         strobe.params.push(AbiParam::new(ptr));
         strobe.params.push(AbiParam::new(types::I64));
@@ -1093,10 +1069,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             b,
             ptr,
             st,
-            ram_ptr,
-            q_ptr,
             budget,
-            ptrs,
             turn,
             sr,
             data,
@@ -1139,12 +1112,13 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.b.ins().load(ty, mem(), self.st, offset as i32)
     }
 
-    fn set_field(&mut self, v: Value, offset: usize) {
-        self.b.ins().store(mem(), v, self.st, offset as i32);
+    /// A pointer of `State` that holds during the call, at its use.
+    fn pointer(&mut self, offset: usize) -> Value {
+        self.b.ins().load(self.ptr, held(), self.st, offset as i32)
     }
 
-    fn pointer(&mut self, offset: usize) -> Value {
-        self.b.ins().load(self.ptr, fixed(), self.st, offset as i32)
+    fn set_field(&mut self, v: Value, offset: usize) {
+        self.b.ins().store(mem(), v, self.st, offset as i32);
     }
 
     fn c32(&mut self, v: u32) -> Value {
@@ -2054,7 +2028,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
         self.table(op);
         if op.touches & touch::SCRATCH_WRITE != 0 {
-            let p = self.ptrs.scratch;
+            let p = self.pointer(offset_of!(State, scratch));
             let addr = isa::machine::Scratchpad::address(op.imm) as i32;
             self.b.ins().store(mem(), alu.y, p, addr * 4);
         }
@@ -2090,14 +2064,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
             DSource::TAB => self.b.use_var(self.data),
             DSource::ANG => match isa::machine::joint_index(op.stj) {
                 Some(j) => {
-                    let p = self.ptrs.counters;
+                    let p = self.pointer(offset_of!(State, counters));
                     self.b.ins().load(types::I32, moving(), p, (j * 4) as i32)
                 }
                 None => self.c32(0),
             },
             DSource::STEPS => self.field(types::I32, offset_of!(State, latch_word)),
             DSource::SCR => {
-                let p = self.ptrs.scratch;
+                let p = self.pointer(offset_of!(State, scratch));
                 let addr = isa::machine::Scratchpad::address(op.imm) as i32;
                 self.b.ins().load(types::I32, mem(), p, addr * 4)
             }
@@ -2395,23 +2369,23 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The register's value (RAM word `r`).
     fn reg_value(&mut self, r: usize) -> Value {
-        self.b
-            .ins()
-            .load(types::I32, mem(), self.ram_ptr, ((r & 15) * 4) as i32)
+        self.b.ins().load(types::I32, mem(), self.st, ram_offset(r))
     }
 
     fn set_ram(&mut self, r: usize, v: Value) {
-        self.b
-            .ins()
-            .store(mem(), v, self.ram_ptr, ((r & 15) * 4) as i32);
+        self.b.ins().store(mem(), v, self.st, ram_offset(r));
     }
 
     fn q_value(&mut self) -> Value {
-        self.b.ins().load(types::I32, mem(), self.q_ptr, 0)
+        self.b
+            .ins()
+            .load(types::I32, mem(), self.st, offset_of!(State, q) as i32)
     }
 
     fn set_q(&mut self, v: Value) {
-        self.b.ins().store(mem(), v, self.q_ptr, 0);
+        self.b
+            .ins()
+            .store(mem(), v, self.st, offset_of!(State, q) as i32);
     }
 
     /// `isa::machine::linkage_sources` for a constant linkage and direction: the bits (0 or 1)
@@ -2445,7 +2419,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
         if op.touches & touch::TABLE != 0 {
             self.load_data(self.pipe.lookup);
             let index = self.index(op);
-            let socket = self.ptrs.sockets[usize::from(op.tab & 15)];
+            let socket = self.pointer(
+                offset_of!(State, sockets) + usize::from(op.tab & 15) * self.ptr.bytes() as usize,
+            );
             let index64 = self.b.ins().uextend(self.ptr, index);
             let at = self.b.ins().ishl_imm_s(index64, 2);
             let at = self.b.ins().iadd(socket, at);
@@ -2518,15 +2494,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// `fast::table_index`: `P + s Q + K + offset`, reduced modulo the turn.
     fn index(&mut self, op: &Op) -> Value {
-        let sums = self.ptrs.sums;
+        let st = self.st;
         // An index adder operand: `sums[sel]`, where `sums[0]` (ZERO) is 0.
         let mut operand = |sel: usize| {
             if sel == 0 {
                 self.c32(0)
             } else {
-                self.b
-                    .ins()
-                    .load(types::I32, moving(), sums, (sel * 4) as i32)
+                let at = offset_of!(State, sums) + sel * 4;
+                self.b.ins().load(types::I32, moving(), st, at as i32)
             }
         };
         let p = operand(op.tp as usize & 15);
@@ -2537,8 +2512,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
             q
         };
         let tk = usize::from(op.tk) & (isa::machine::KREGS - 1);
-        let kp = self.ptrs.k;
-        let k = self.b.ins().load(types::I32, fixed(), kp, (tk * 4) as i32);
+        let at = offset_of!(State, k) + tk * 4;
+        let k = self.b.ins().load(types::I32, held(), self.st, at as i32);
         let v = self.b.ins().iadd(p, q);
         let v = self.b.ins().iadd(v, k);
         let v = self
@@ -2568,7 +2543,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let z = self.b.ins().ishl_imm_s(alu.z, 1);
         let err_index = self.b.ins().bor(n, z);
         if op.step_err.iter().any(|&e| e != STEP_KEEP) {
-            let p = self.ptrs.err;
+            let p = self.pointer(offset_of!(State, err));
             let old = self.b.ins().load(types::I8, mem(), p, j);
             let v = self.pick(&op.step_err, err_index, old);
             self.b.ins().store(mem(), v, p, j);
@@ -2582,7 +2557,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             };
             let cond = self.b.ins().ishl_imm_s(cond, 1);
             let lever_index = self.b.ins().bor(n, cond);
-            let p = self.ptrs.lever;
+            let p = self.pointer(offset_of!(State, lever));
             let old = self.b.ins().load(types::I8, mem(), p, j);
             let v = self.pick(&op.step_lever, lever_index, old);
             self.b.ins().store(mem(), v, p, j);

@@ -396,13 +396,11 @@ pub(crate) fn count_steps(
     let n = angles.n;
     let mut counters = angles.counters;
     for (c, &s) in counters.iter_mut().zip(steps) {
-        *c = match s {
-            1 if *c + 1 >= n => 0,
-            1 => *c + 1,
-            -1 if *c == 0 => n - 1,
-            -1 => *c - 1,
-            _ => *c,
-        };
+        // A count stays below `n`: one step up or down passes `n - 1` or 0 only by wrapping,
+        // and the sum is then `n` or `u32::MAX`, not below `n` (no branch on the step).
+        let v = c.wrapping_add(s as i32 as u32);
+        let wrapped = if s > 0 { 0 } else { n.wrapping_sub(1) };
+        *c = if v >= n { wrapped } else { v };
     }
     angles.counters = counters;
     counters
