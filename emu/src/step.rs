@@ -395,10 +395,18 @@ pub(crate) fn count_steps(
 ) -> [u32; isa::machine::JOINTS] {
     let n = angles.n;
     let mut counters = angles.counters;
-    for (c, &s) in counters.iter_mut().zip(steps) {
+    // The steps as the bytes of one word, each joint's taken out by a shift: scalar code, which
+    // is shorter here than the vector code the compiler makes of six bytes and six words.
+    let mut bytes = [0; 8];
+    for (b, &s) in bytes.iter_mut().zip(steps) {
+        *b = s as u8;
+    }
+    let packed = u64::from_le_bytes(bytes);
+    for (j, c) in counters.iter_mut().enumerate() {
+        let s = i32::from((packed >> (8 * j)) as u8 as i8);
         // A count stays below `n`: one step up or down passes `n - 1` or 0 only by wrapping,
         // and the sum is then `n` or `u32::MAX`, not below `n` (no branch on the step).
-        let v = c.wrapping_add(s as i32 as u32);
+        let v = c.wrapping_add(s as u32);
         let wrapped = if s > 0 { 0 } else { n.wrapping_sub(1) };
         *c = if v >= n { wrapped } else { v };
     }
