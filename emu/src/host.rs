@@ -134,10 +134,31 @@ pub struct Recorder {
     pub output_count: u64,
     /// Strobes seen in all.
     pub strobe_count: u64,
-    /// Net steps per joint over all strobes.
-    pub net_steps: [i64; JOINTS],
-    /// Steps (either direction) per joint over all strobes.
-    pub total_steps: [u64; JOINTS],
+    /// The steps counted into whole words ([`Recorder::net_steps`] and
+    /// [`Recorder::total_steps`] add the lanes not yet counted in).
+    net: [i64; JOINTS],
+    total: [u64; JOINTS],
+    /// Steps up and steps down per joint since the last count into words: byte `j` is joint
+    /// `j`'s, for at most [`LANE_STROBES`] strobes (a strobe adds at most one to a byte).
+    ups: u64,
+    downs: u64,
+    in_lanes: u32,
+}
+
+/// The strobes a byte lane of [`Recorder`] holds before its counts go into words.
+const LANE_STROBES: u32 = 255;
+
+/// Byte `j` of each of the steps: 1 where joint `j` stepped at all, and 1 where it stepped down.
+#[inline]
+fn step_lanes(steps: &[i8; JOINTS]) -> (u64, u64) {
+    let mut bytes = [0; 8];
+    for (b, &s) in bytes.iter_mut().zip(steps) {
+        *b = s as u8;
+    }
+    let x = u64::from_le_bytes(bytes);
+    // A step is -1, 0 or +1: bit 0 of its byte is set unless it is 0, bit 7 when it is -1.
+    const LOW: u64 = 0x0001_0101_0101_0101;
+    (x & LOW, (x >> 7) & LOW)
 }
 
 impl Recorder {
@@ -161,6 +182,35 @@ impl Recorder {
 
     fn room(&self, len: usize) -> bool {
         self.keep.is_none_or(|k| len < k)
+    }
+
+    /// Net steps per joint over all strobes.
+    pub fn net_steps(&self) -> [i64; JOINTS] {
+        core::array::from_fn(|j| {
+            let (up, down) = self.lane(j);
+            self.net[j] + up as i64 - down as i64
+        })
+    }
+
+    /// Steps (either direction) per joint over all strobes.
+    pub fn total_steps(&self) -> [u64; JOINTS] {
+        core::array::from_fn(|j| {
+            let (up, down) = self.lane(j);
+            self.total[j] + up + down
+        })
+    }
+
+    /// Joint `j`'s steps up and down in the lanes.
+    fn lane(&self, j: usize) -> (u64, u64) {
+        ((self.ups >> (8 * j)) & 0xff, (self.downs >> (8 * j)) & 0xff)
+    }
+
+    /// The lanes counted into the words.
+    #[cold]
+    fn count_lanes(&mut self) {
+        self.net = self.net_steps();
+        self.total = self.total_steps();
+        (self.ups, self.downs, self.in_lanes) = (0, 0, 0);
     }
 }
 
@@ -187,9 +237,13 @@ impl Host for Recorder {
 
     fn step(&mut self, event: &StepEvent) -> Flow {
         self.strobe_count += 1;
-        for (j, &s) in event.steps.iter().enumerate() {
-            self.net_steps[j] += i64::from(s);
-            self.total_steps[j] += u64::from(s != 0);
+        // Counted in byte lanes, all joints at once (a long run strobes millions of times).
+        let (stepped, down) = step_lanes(&event.steps);
+        self.ups += stepped ^ down;
+        self.downs += down;
+        self.in_lanes += 1;
+        if self.in_lanes == LANE_STROBES {
+            self.count_lanes();
         }
         if self.room(self.steps.len()) {
             self.steps.push(*event);
@@ -199,5 +253,34 @@ impl Host for Recorder {
     /// A recorder never pauses and looks at nothing but the event.
     fn steps_in_batches(&self) -> bool {
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The recorder's counts per joint (kept in byte lanes between counts into words)
+        /// equal the plain sums of the steps, at every strobe of runs longer than a lane holds.
+        #[test]
+        fn step_counts_are_the_sums_of_the_steps(
+            steps in proptest::collection::vec(proptest::array::uniform6(-1i8..=1), 0..1200),
+        ) {
+            let mut r = Recorder::with_cap(3);
+            let (mut net, mut total) = ([0i64; JOINTS], [0u64; JOINTS]);
+            for (i, s) in steps.iter().enumerate() {
+                r.step(&StepEvent { cycle: i as u64, steps: *s });
+                for j in 0..JOINTS {
+                    net[j] += i64::from(s[j]);
+                    total[j] += u64::from(s[j] != 0);
+                }
+                prop_assert_eq!(r.net_steps(), net);
+                prop_assert_eq!(r.total_steps(), total);
+            }
+            prop_assert_eq!(r.strobe_count, steps.len() as u64);
+            prop_assert_eq!(r.steps.len(), steps.len().min(3));
+        }
     }
 }

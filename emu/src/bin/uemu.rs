@@ -419,7 +419,7 @@ fn summarize(m: &Machine, stop: &Stop, host: &Recorder) {
         e,
         "uemu: {} strobes; net steps {:?}; angles {:?}",
         host.strobe_count,
-        host.net_steps,
+        host.net_steps(),
         m.angles()
     );
     let ev = m.events();
