@@ -943,6 +943,8 @@ struct Emitter<'f, 'p> {
     b: FunctionBuilder<'f>,
     ptr: types::Type,
     st: Value,
+    /// The status the last status-loading word emitted packed, with its flags.
+    loaded: Option<Loaded>,
     budget: Value,
     turn: u32,
     sr: Variable,
@@ -1069,6 +1071,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             b,
             ptr,
             st,
+            loaded: None,
             budget,
             turn,
             sr,
@@ -1953,6 +1956,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
     fn pass(&mut self, op: &Op, sr: Value) -> Value {
         match op.cond_mode {
             COND_ALWAYS => self.b.ins().iconst(types::I8, 1),
+            COND_STATUS if self.loaded.is_some_and(|l| l.packed == sr) => {
+                let flags = self.loaded.unwrap_or_else(|| unreachable!());
+                self.status_condition(op.cond_table, flags)
+            }
             COND_STATUS => {
                 let table = self.c32(u32::from(op.cond_table));
                 let bits = self.b.ins().ushr(table, sr);
@@ -1968,6 +1975,92 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     .icmp_imm_s(IntCC::Equal, bit, i64::from(op.live_pass))
             }
         }
+    }
+
+    /// A status condition (its truth table over the packed status, `Op::cond_table`) from the
+    /// flags of the word that loaded the status, without packing them: on the flags the table
+    /// depends on, as one of them, `N ^ V` (LT, GE), `Z | N ^ V` (LE, GT) or a smaller table.
+    fn status_condition(&mut self, table: u16, flags: Loaded) -> Value {
+        use crate::exec::{SR_C, SR_N, SR_V, SR_Z};
+        let at = |sr: u8| table >> sr & 1 != 0;
+        let depends = |bit: u8| (0..16u8).any(|sr| at(sr) != at(sr ^ bit));
+        let support: Vec<(u8, Value)> = [
+            (SR_C, flags.c),
+            (SR_V, flags.v),
+            (SR_N, flags.n),
+            (SR_Z, flags.z),
+        ]
+        .into_iter()
+        .filter(|&(bit, _)| depends(bit))
+        .collect();
+        // The table as a function of the supporting flags alone (the others at 0).
+        let sub = |index: u32| {
+            let sr = support
+                .iter()
+                .enumerate()
+                .filter(|&(i, _)| index >> i & 1 != 0)
+                .fold(0, |sr, (_, &(bit, _))| sr | bit);
+            at(sr)
+        };
+        let bits: Vec<u8> = support.iter().map(|&(bit, _)| bit).collect();
+        let value = match bits.as_slice() {
+            [] => return self.b.ins().iconst(types::I8, i64::from(at(0))),
+            [_] => {
+                let f = support[0].1;
+                if sub(1) {
+                    f
+                } else {
+                    self.b.ins().bxor_imm_s(f, 1)
+                }
+            }
+            [v, n]
+                if (*v, *n) == (SR_V, SR_N)
+                    && sub(1) != sub(0)
+                    && sub(2) != sub(0)
+                    && sub(3) == sub(0) =>
+            {
+                // N ^ V, or its complement.
+                let x = self.b.ins().bxor(flags.n, flags.v);
+                if sub(1) {
+                    x
+                } else {
+                    self.b.ins().bxor_imm_s(x, 1)
+                }
+            }
+            [v, n, z]
+                if (*v, *n, *z) == (SR_V, SR_N, SR_Z)
+                    && (0..8).all(|i| {
+                        sub(i) == sub(0) ^ ((i & 4 != 0) || ((i & 1) ^ (i >> 1 & 1)) != 0)
+                    }) =>
+            {
+                // Z | N ^ V, or its complement.
+                let x = self.b.ins().bxor(flags.n, flags.v);
+                let x = self.b.ins().bor(x, flags.z);
+                if sub(0) {
+                    self.b.ins().bxor_imm_s(x, 1)
+                } else {
+                    x
+                }
+            }
+            _ => {
+                let mut index = self.c32(0);
+                for (i, &(_, f)) in support.iter().enumerate() {
+                    let f = if i == 0 {
+                        f
+                    } else {
+                        self.b.ins().ishl_imm_s(f, i as i64)
+                    };
+                    index = self.b.ins().bor(index, f);
+                }
+                let small: u32 = (0..1u32 << support.len())
+                    .filter(|&i| sub(i))
+                    .fold(0, |t, i| t | 1 << i);
+                let small = self.c32(small);
+                let bits = self.b.ins().ushr(small, index);
+                self.b.ins().band_imm_s(bits, 1)
+            }
+        };
+        self.b.ins().icmp_imm_s(IntCC::NotEqual, value, 0)
     }
 
     /// A word's `Exit::Choice` case for the state before its edge (`Core::guard_case`).
@@ -2025,6 +2118,15 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let nz = self.b.ins().bor(n, z);
             let packed = self.b.ins().bor(cv, nz);
             self.b.def_var(self.sr, packed);
+            // A condition on this status reads the flags themselves (the packed status is then
+            // only for the ways out and the blocks after, where the optimizer leaves it).
+            self.loaded = Some(Loaded {
+                packed,
+                c: alu.c,
+                v: alu.v,
+                n: alu.n,
+                z: alu.z,
+            });
         }
         self.table(op);
         if op.touches & touch::SCRATCH_WRITE != 0 {
@@ -2643,6 +2745,17 @@ enum K {
 /// The outputs of one Am2901 word that the rest of the word reads (each flag 0 or 1, i32).
 struct AluValues {
     y: Value,
+    c: Value,
+    v: Value,
+    n: Value,
+    z: Value,
+}
+
+/// The status a word loaded: the packed value (`Emitter::sr`'s) and its flags (each 0 or 1,
+/// i32).
+#[derive(Clone, Copy)]
+struct Loaded {
+    packed: Value,
     c: Value,
     v: Value,
     n: Value,
