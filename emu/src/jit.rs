@@ -884,6 +884,13 @@ pub(crate) struct Program<'p> {
     pub ops: &'p [Op; MICROSTORE_WORDS],
     /// Whether table `tab` is plugged in, by number.
     pub loaded: [bool; 16],
+    /// What the compiler asks of the words as a whole, found when it first does (the fast
+    /// loop makes a `Program` for every stretch, and most stretches compile nothing).
+    facts: std::cell::OnceCell<Facts>,
+}
+
+/// What the words do as a whole ([`Program::facts`]).
+pub(crate) struct Facts {
     /// The values the program loads the Am2910's register with (its words' D where Table I or
     /// `rld` loads it), when there are at most four.
     pub register_loads: Vec<u16>,
@@ -897,6 +904,21 @@ pub(crate) struct Program<'p> {
 impl<'p> Program<'p> {
     /// The program of a machine's words and sockets.
     pub(crate) fn new(ops: &'p [Op; MICROSTORE_WORDS], loaded: [bool; 16]) -> Program<'p> {
+        Program {
+            ops,
+            loaded,
+            facts: std::cell::OnceCell::new(),
+        }
+    }
+
+    /// The words' [`Facts`].
+    pub(crate) fn facts(&self) -> &Facts {
+        self.facts.get_or_init(|| Facts::of(self.ops))
+    }
+}
+
+impl Facts {
+    fn of(ops: &[Op; MICROSTORE_WORDS]) -> Facts {
         let mut register_loads = Vec::new();
         let mut return_points = Vec::new();
         let mut marked = false;
@@ -921,9 +943,7 @@ impl<'p> Program<'p> {
         if return_points.len() > 256 {
             return_points.clear();
         }
-        Program {
-            ops,
-            loaded,
+        Facts {
             register_loads,
             return_points,
             marked,
@@ -1799,8 +1819,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         // (a subroutine's address for JSRP, a loop's start for JRP), the stack's one a push put
         // there (a return): those go on in the code.
         let candidates = match action & 7 {
-            Y_R => self.program.register_loads.clone(),
-            Y_F => self.program.return_points.clone(),
+            Y_R => self.program.facts().register_loads.clone(),
+            Y_F => self.program.facts().return_points.clone(),
             _ => Vec::new(),
         };
         match y {
@@ -1844,7 +1864,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let block = self.b.create_block();
         self.b.append_block_param(block, types::I32);
         let mut targets = Vec::new();
-        for &t in &self.program.return_points.clone() {
+        for &t in &self.program.facts().return_points.clone() {
             let Some(words) = self.compilable(t) else {
                 continue;
             };
@@ -2703,7 +2723,7 @@ fn by_condition(cases: &[u32; 4]) -> Option<(u32, u32)> {
 /// register or the stack).
 fn after_marks(program: &Program<'_>) -> Vec<bool> {
     let mut after = vec![false; MICROSTORE_WORDS];
-    if !program.marked {
+    if !program.facts().marked {
         return after;
     }
     for (address, op) in program.ops.iter().enumerate() {
