@@ -382,6 +382,7 @@ impl Core<'_> {
             reg: u32::from(self.reg),
             sp: u32::from(self.sp),
             depth: u32::from(self.depth),
+            idle: 0,
             stack: self.stack.as_mut_ptr(),
             budget,
             done: 0,

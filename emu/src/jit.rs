@@ -120,6 +120,9 @@ pub(crate) struct State {
     pub sp: u32,
     /// Its depth (5 or 9).
     pub depth: u32,
+    /// The compiled code's own: the times an idle word has looped on itself (0 at each tick
+    /// edge; the code sets it at its entry).
+    pub idle: u32,
     /// Its stack (`MAX_STACK_DEPTH` words; the first `sp` hold values).
     pub stack: *mut u16,
     /// Cycles the call may run (to the end of the fast loop's stretch); it enters a block only
@@ -975,17 +978,11 @@ struct Emitter<'f, 'p> {
     sole_word: Variable,
     busy: Variable,
     live: Variable,
-    reg: Variable,
-    /// The Am2910's stack pointer.
-    sp: Variable,
-    /// Cycles executed before the current block.
+    /// Cycles executed before the current block. (The Am2910's register and stack pointer,
+    /// the next tick edge, an idle word's count and the marked word last run stay in `State`,
+    /// loaded and stored where a word uses them: they change a few times an iteration, and as
+    /// variables they would be parameters of every block.)
     base: Variable,
-    /// `State::tick`: the next tick edge, from the call's first cycle.
-    tick: Variable,
-    /// Executions in a row of an idle word that looped on itself (the fast loop's `idle_loops`).
-    idle: Variable,
-    /// `State::inside`.
-    inside: Variable,
     pipe: PipeKnown,
     exit: cranelift_codegen::ir::Block,
     /// The blocks compiled into the function by entry address, and those still to emit.
@@ -1067,12 +1064,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let sole_word = b.declare_var(types::I32);
         let busy = b.declare_var(types::I32);
         let live = b.declare_var(types::I32);
-        let reg = b.declare_var(types::I32);
-        let sp = b.declare_var(types::I32);
         let base = b.declare_var(types::I64);
-        let tick = b.declare_var(types::I64);
-        let idle = b.declare_var(types::I32);
-        let inside = b.declare_var(types::I32);
         let exit = b.create_block();
         let out = b.create_block();
         b.append_block_param(out, types::I32);
@@ -1100,12 +1092,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             sole_word,
             busy,
             live,
-            reg,
-            sp,
             base,
-            tick,
-            idle,
-            inside,
             pipe: PipeKnown::UNKNOWN,
             exit,
             sites: std::collections::HashMap::new(),
@@ -1150,7 +1137,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The 32-bit scalars of `State` held in variables for the call, with their offsets: loaded
     /// at the entry, stored at the exit.
-    fn scalars(&self) -> [(Variable, usize); 9] {
+    fn scalars(&self) -> [(Variable, usize); 6] {
         // `State::sole` as its two halves (little-endian: the low one first).
         const _: () = assert!(Stage::WORD_SHIFT == 32 && cfg!(target_endian = "little"));
         [
@@ -1160,9 +1147,6 @@ impl<'f, 'p> Emitter<'f, 'p> {
             (self.data, offset_of!(State, data)),
             (self.busy, offset_of!(State, busy)),
             (self.live, offset_of!(State, live)),
-            (self.reg, offset_of!(State, reg)),
-            (self.sp, offset_of!(State, sp)),
-            (self.inside, offset_of!(State, inside)),
         ]
     }
 
@@ -1177,13 +1161,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let v = self.field(types::I32, off);
             self.b.def_var(var, v);
         }
-        let tick = self.field(types::I64, offset_of!(State, tick));
-        self.b.def_var(self.tick, tick);
         // A function that another one's call goes on in (`Compiled::call`) counts on from it.
         let done = self.field(types::I64, offset_of!(State, done));
         self.b.def_var(self.base, done);
         let zero = self.c32(0);
-        self.b.def_var(self.idle, zero);
+        self.set_field(zero, offset_of!(State, idle));
         let first = words.first().map_or(0, |w| w.address);
         // The call starts at any of the function's blocks (`State::entry`), whose budget and
         // mark events the fast loop has seen to. Every warm block goes in, whether the entry's
@@ -1277,7 +1259,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.b.ins().jump(head, &[]);
         self.b.switch_to_block(head);
         let base = self.b.use_var(self.base);
-        let tick = self.b.use_var(self.tick);
+        let tick = self.field(types::I64, offset_of!(State, tick));
         let passed = self.b.ins().icmp(IntCC::UnsignedGreaterThan, base, tick);
         self.b.ins().brif(passed, edge, &[], then, &[]);
         self.enter(edge);
@@ -1293,7 +1275,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             .b
             .ins()
             .bor_imm_s(live, i64::from(crate::fast::TICK_BIT));
-        let tick = self.b.use_var(self.tick);
+        let tick = self.field(types::I64, offset_of!(State, tick));
         let period = self.b.ins().load(
             types::I64,
             fixed(),
@@ -1303,8 +1285,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let tick = self.b.ins().iadd(tick, period);
         let idle = self.c32(0);
         self.b.def_var(self.live, live);
-        self.b.def_var(self.tick, tick);
-        self.b.def_var(self.idle, idle);
+        self.set_field(tick, offset_of!(State, tick));
+        self.set_field(idle, offset_of!(State, idle));
     }
 
     /// One block of the function: its check (the budget must hold it; where a word of it reads
@@ -1330,7 +1312,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, len);
         if reads {
             // Its last word's edge comes at the tick edge at the latest.
-            let tick = self.b.use_var(self.tick);
+            let tick = self.field(types::I64, offset_of!(State, tick));
             let before = self.b.ins().isub(tick, base);
             let before = self
                 .b
@@ -1357,7 +1339,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// The mark events of the word at `address` about to execute (`mark::crosses`, then
     /// `mark::cross` through `State::mark`).
     fn marks(&mut self, address: u16, marked: bool) {
-        let inside = self.b.use_var(self.inside);
+        let inside = self.field(types::I32, offset_of!(State, inside));
         let crosses = if marked {
             self.b
                 .ins()
@@ -1418,7 +1400,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         } else {
             u32::from(crate::mark::OUTSIDE)
         });
-        self.b.def_var(self.inside, now);
+        self.set_field(now, offset_of!(State, inside));
         self.b.ins().jump(on, &[]);
         self.enter(on);
     }
@@ -1473,14 +1455,14 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.b.def_var(self.base, done);
         if let Some(idle) = self.idle_word {
             if next == idle {
-                let count = self.b.use_var(self.idle);
+                let count = self.field(types::I32, offset_of!(State, idle));
                 let count = self.b.ins().iadd_imm_s(count, 1);
-                self.b.def_var(self.idle, count);
+                self.set_field(count, offset_of!(State, idle));
                 let fixed_point =
                     self.b
                         .ins()
                         .icmp_imm_u(IntCC::UnsignedGreaterThan, count, i64::from(LATENCY));
-                let tick = self.b.use_var(self.tick);
+                let tick = self.field(types::I64, offset_of!(State, tick));
                 let last = self.b.ins().iadd_imm_s(self.budget, -1);
                 let to = self.b.ins().umin(tick, last);
                 let to = self.b.ins().iadd_imm_s(to, 1);
@@ -1488,7 +1470,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.b.def_var(self.base, done);
             } else {
                 let zero = self.c32(0);
-                self.b.def_var(self.idle, zero);
+                self.set_field(zero, offset_of!(State, idle));
             }
         }
         let inner = self.compilable(next);
@@ -1694,7 +1676,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// or a read of the empty stack) goes back to the fast loop before the sequencer's edge:
     /// the loop runs it, counting the event.
     fn sequencer(&mut self, last: &Op, pass: Value, k: u64, strobe: bool) {
-        let reg = self.b.use_var(self.reg);
+        let reg = self.field(types::I32, offset_of!(State, reg));
         let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
         let pass32 = self.b.ins().uextend(types::I32, pass);
         let pass2 = self.b.ins().ishl_imm_s(pass32, 1);
@@ -1739,7 +1721,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// One Table I action (packed as in `exec`) of a block's last word.
     fn action(&mut self, last: &Op, action: u8, pass: Value, k: u64, strobe: bool) {
         let upc = (last.address + 1) & ADDRESS_MASK;
-        let sp = self.b.use_var(self.sp);
+        let sp = self.field(types::I32, offset_of!(State, sp));
         let stack_op = (action >> 3) & 3;
         // The checks for the events: any of them hands the edge to the fast loop.
         let mut fine: Option<Value> = None;
@@ -1768,7 +1750,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
         let stack = self.pointer(offset_of!(State, stack));
         // Y, from the state before the edge.
-        let reg = self.b.use_var(self.reg);
+        let reg = self.field(types::I32, offset_of!(State, reg));
         let y: Result<u16, Value> = match action & 7 {
             Y_PC => Ok(upc),
             Y_D => Ok(last.seq_d),
@@ -1791,27 +1773,27 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let at = self.b.ins().iadd(stack, at);
                 let v = self.b.ins().iconst(types::I16, i64::from(upc));
                 self.b.ins().store(mem(), v, at, 0);
-                self.b.def_var(self.sp, new);
+                self.set_field(new, offset_of!(State, sp));
             }
             ST_POP => {
                 let new = self.b.ins().iadd_imm_s(sp, -1);
-                self.b.def_var(self.sp, new);
+                self.set_field(new, offset_of!(State, sp));
             }
             ST_CLEAR => {
                 let new = self.c32(0);
-                self.b.def_var(self.sp, new);
+                self.set_field(new, offset_of!(State, sp));
             }
             _ => {}
         }
         match action >> 5 {
             crate::exec::REG_LOAD => {
                 let v = self.c32(u32::from(last.seq_d));
-                self.b.def_var(self.reg, v);
+                self.set_field(v, offset_of!(State, reg));
             }
             crate::exec::REG_DEC => {
                 let dec = self.b.ins().iadd_imm_s(reg, -1);
                 let dec = self.b.ins().band_imm_s(dec, i64::from(ADDRESS_MASK));
-                self.b.def_var(self.reg, dec);
+                self.set_field(dec, offset_of!(State, reg));
             }
             _ => {}
         }
@@ -1938,8 +1920,6 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let v = self.b.use_var(var);
             self.set_field(v, off);
         }
-        let tick = self.b.use_var(self.tick);
-        self.set_field(tick, offset_of!(State, tick));
         self.set_field(done, offset_of!(State, done));
     }
 
@@ -2089,7 +2069,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             unreachable!("a choice")
         };
         let pass = self.pass(op, sr);
-        let reg = self.b.use_var(self.reg);
+        let reg = self.field(types::I32, offset_of!(State, reg));
         let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
         let [c0, c1, c2, c3] = cases.map(|c| self.c32(c));
         let fail = self.b.ins().select(zero, c1, c0);
@@ -2101,7 +2081,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     fn case_register(&mut self, op: &Op, case: Value) {
         let action = self.b.ins().ushr_imm_s(case, 16);
         let action = self.b.ins().band_imm_s(action, 3);
-        let reg = self.b.use_var(self.reg);
+        let reg = self.field(types::I32, offset_of!(State, reg));
         let loaded = self.c32(u32::from(op.seq_d));
         let dec = self.b.ins().iadd_imm_s(reg, -1);
         let dec = self.b.ins().band_imm_s(dec, i64::from(ADDRESS_MASK));
@@ -2115,7 +2095,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             .icmp_imm_s(IntCC::Equal, action, i64::from(crate::exec::REG_DEC));
         let r = self.b.ins().select(is_dec, dec, reg);
         let r = self.b.ins().select(is_load, loaded, r);
-        self.b.def_var(self.reg, r);
+        self.set_field(r, offset_of!(State, reg));
     }
 
     /// `Core::datapath` for one word: D, the Am2901, the status load, the table unit, the
@@ -2169,11 +2149,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let r = if op.touches & extra::REG_LOAD != 0 {
                 self.c32(u32::from(op.seq_d))
             } else {
-                let reg = self.b.use_var(self.reg);
+                let reg = self.field(types::I32, offset_of!(State, reg));
                 let dec = self.b.ins().iadd_imm_s(reg, -1);
                 self.b.ins().band_imm_s(dec, i64::from(ADDRESS_MASK))
             };
-            self.b.def_var(self.reg, r);
+            self.set_field(r, offset_of!(State, reg));
         }
     }
 

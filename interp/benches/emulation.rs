@@ -129,7 +129,14 @@ fn suite_rounds(root: &Path, rounds: usize) {
                 cycles += r.cycles;
                 seconds += r.wall_seconds;
                 if std::env::var_os("EMU_VERBOSE").is_some() {
-                    eprintln!("{} {} {:.2}M {:.2}ms {:.1}", profile, job.name, r.cycles as f64 / 1e6, r.wall_seconds * 1e3, r.cycles as f64 / r.wall_seconds / 1e6);
+                    eprintln!(
+                        "{} {} {:.2}M {:.2}ms {:.1}",
+                        profile,
+                        job.name,
+                        r.cycles as f64 / 1e6,
+                        r.wall_seconds * 1e3,
+                        r.cycles as f64 / r.wall_seconds / 1e6
+                    );
                 }
                 compiling += r.jit.compile_time.as_secs_f64();
             }
