@@ -2641,13 +2641,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// cycle's N and Z, the lever latch by N and the condition on the status before the edge.
     fn step_former(&mut self, op: &Op, alu: &AluValues, sr: Value) {
         let j = i32::from(op.step_joint);
-        let n = alu.n;
-        let z = self.b.ins().ishl_imm_s(alu.z, 1);
-        let err_index = self.b.ins().bor(n, z);
         if op.step_err.iter().any(|&e| e != STEP_KEEP) {
             let p = self.pointer(offset_of!(State, err));
-            let old = self.b.ins().load(types::I8, mem(), p, j);
-            let v = self.pick(&op.step_err, err_index, old);
+            let v = self.pick(&op.step_err, alu.n, alu.z, p, j);
             self.b.ins().store(mem(), v, p, j);
         }
         if op.step_lever.iter().any(|&e| e != STEP_KEEP) {
@@ -2657,29 +2653,39 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let c = self.pass(op, sr);
                 self.b.ins().uextend(types::I32, c)
             };
-            let cond = self.b.ins().ishl_imm_s(cond, 1);
-            let lever_index = self.b.ins().bor(n, cond);
             let p = self.pointer(offset_of!(State, lever));
-            let old = self.b.ins().load(types::I8, mem(), p, j);
-            let v = self.pick(&op.step_lever, lever_index, old);
+            let v = self.pick(&op.step_lever, alu.n, cond, p, j);
             self.b.ins().store(mem(), v, p, j);
         }
     }
 
-    /// `table[index]` (index 0..4, i32) as an i8, `old` where the entry is [`STEP_KEEP`].
-    fn pick(&mut self, table: &[i8; 4], index: Value, old: Value) -> Value {
-        let entries = table.map(|e| {
-            if e == STEP_KEEP {
-                old
+    /// `table[low | high << 1]` (`low`, `high` 0 or 1, i32) as an i8, the latch's old value
+    /// (the byte at `latch + j`, loaded only then) where the entry is [`STEP_KEEP`]. Equal
+    /// entries take no select (the later functions compile without the optimizer).
+    fn pick(&mut self, table: &[i8; 4], low: Value, high: Value, latch: Value, j: i32) -> Value {
+        let mut old = None;
+        let mut entry = |e: &mut Self, v: i8| {
+            if v == STEP_KEEP {
+                *old.get_or_insert_with(|| e.b.ins().load(types::I8, mem(), latch, j))
             } else {
-                self.b.ins().iconst(types::I8, i64::from(e))
+                e.b.ins().iconst(types::I8, i64::from(v))
             }
-        });
-        let bit0 = self.b.ins().band_imm_s(index, 1);
-        let bit1 = self.b.ins().band_imm_s(index, 2);
-        let low = self.b.ins().select(bit0, entries[1], entries[0]);
-        let high = self.b.ins().select(bit0, entries[3], entries[2]);
-        self.b.ins().select(bit1, high, low)
+        };
+        let mut half = |e: &mut Self, a: i8, b: i8| {
+            if a == b {
+                entry(e, a)
+            } else {
+                let (a, b) = (entry(e, a), entry(e, b));
+                e.b.ins().select(low, b, a)
+            }
+        };
+        let [t0, t1, t2, t3] = *table;
+        if (t0, t1) == (t2, t3) {
+            return half(self, t0, t1);
+        }
+        let under = half(self, t0, t1);
+        let over = half(self, t2, t3);
+        self.b.ins().select(high, over, under)
     }
 }
 
