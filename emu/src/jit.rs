@@ -1676,34 +1676,66 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// or a read of the empty stack) goes back to the fast loop before the sequencer's edge:
     /// the loop runs it, counting the event.
     fn sequencer(&mut self, last: &Op, pass: Value, k: u64, strobe: bool) {
-        let reg = self.field(types::I32, offset_of!(State, reg));
-        let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
-        let pass32 = self.b.ins().uextend(types::I32, pass);
-        let pass2 = self.b.ins().ishl_imm_s(pass32, 1);
-        let zero32 = self.b.ins().uextend(types::I32, zero);
-        let index = self.b.ins().bor(pass2, zero32);
+        // The cases that can happen: a word without a condition passes (cases 2, 3).
+        let reachable: &[usize] = if last.cond_mode == COND_ALWAYS {
+            &[2, 3]
+        } else {
+            &[0, 1, 2, 3]
+        };
         // The distinct actions, each with the cases that take it.
         let mut actions: Vec<u8> = Vec::new();
-        for &a in &last.actions {
+        for &case in reachable {
+            let a = last.actions[case];
             if !actions.contains(&a) {
                 actions.push(a);
             }
         }
+        // The register's zero test only where the actions differ by it.
+        let by_zero = reachable.iter().any(|&case| {
+            last.actions[case] != last.actions[case ^ 1] && reachable.contains(&(case ^ 1))
+        });
+        let zero = if by_zero {
+            let reg = self.field(types::I32, offset_of!(State, reg));
+            Some(self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0))
+        } else {
+            None
+        };
         let saved = self.pipe;
         for (n, &action) in actions.iter().enumerate() {
             self.pipe = saved;
             let here = self.b.create_block();
             if n + 1 < actions.len() {
                 let other = self.b.create_block();
+                // The cases of this action, as a test on the condition and the zero test.
                 let mut hit: Option<Value> = None;
-                for (case, &a) in last.actions.iter().enumerate() {
-                    if a == action {
-                        let is = self.b.ins().icmp_imm_s(IntCC::Equal, index, case as i64);
-                        hit = Some(match hit {
-                            Some(h) => self.b.ins().bor(h, is),
-                            None => is,
+                for &case in reachable {
+                    if last.actions[case] != action {
+                        continue;
+                    }
+                    let when = |e: &mut Self, bit: Value, set: bool| {
+                        if set {
+                            bit
+                        } else {
+                            e.b.ins().bxor_imm_s(bit, 1)
+                        }
+                    };
+                    let on_pass = reachable.len() == 4;
+                    let mut is: Option<Value> = None;
+                    if on_pass {
+                        is = Some(when(self, pass, case >= 2));
+                    }
+                    if let Some(z) = zero {
+                        let t = when(self, z, case & 1 != 0);
+                        is = Some(match is {
+                            Some(i) => self.b.ins().band(i, t),
+                            None => t,
                         });
                     }
+                    let is = is.unwrap_or_else(|| unreachable!("two actions differ by a test"));
+                    hit = Some(match hit {
+                        Some(h) => self.b.ins().bor(h, is),
+                        None => is,
+                    });
                 }
                 let hit = hit.unwrap_or_else(|| unreachable!("an action has a case"));
                 self.b.ins().brif(hit, here, &[], other, &[]);
