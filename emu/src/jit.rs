@@ -2100,12 +2100,29 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let Exit::Choice(cases) = op.exit else {
             unreachable!("a choice")
         };
+        // Only what the cases differ by: the condition (none without one), the register's zero
+        // test.
+        let always = op.cond_mode == COND_ALWAYS;
+        let by_zero = cases[2] != cases[3] || (!always && cases[0] != cases[1]);
+        let zero = if by_zero {
+            let reg = self.field(types::I32, offset_of!(State, reg));
+            Some(self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0))
+        } else {
+            None
+        };
+        let half = |e: &mut Self, a: u32, b: u32| match zero {
+            Some(z) if a != b => {
+                let (a, b) = (e.c32(a), e.c32(b));
+                e.b.ins().select(z, b, a)
+            }
+            _ => e.c32(a),
+        };
+        let passed = half(self, cases[2], cases[3]);
+        if always || (cases[0], cases[1]) == (cases[2], cases[3]) {
+            return passed;
+        }
+        let fail = half(self, cases[0], cases[1]);
         let pass = self.pass(op, sr);
-        let reg = self.field(types::I32, offset_of!(State, reg));
-        let zero = self.b.ins().icmp_imm_s(IntCC::Equal, reg, 0);
-        let [c0, c1, c2, c3] = cases.map(|c| self.c32(c));
-        let fail = self.b.ins().select(zero, c1, c0);
-        let passed = self.b.ins().select(zero, c3, c2);
         self.b.ins().select(pass, passed, fail)
     }
 
