@@ -238,6 +238,11 @@ pub fn run_words(
     )
 }
 
+thread_local! {
+    /// The step record of this thread's last run, kept for the next one's (`run_words_with`).
+    static STEP_RECORD: core::cell::Cell<Vec<emu::StepEvent>> = const { core::cell::Cell::new(Vec::new()) };
+}
+
 /// [`run_words`] with these emulator options (the tests compare the block compiler with the
 /// interpreter on the real microprogram).
 pub fn run_words_with(
@@ -263,7 +268,11 @@ pub fn run_words_with(
     let mut host = Recorder::new();
     host.queue(words);
     // Room for the strobes of a run that ends within a quarter of its cycle limit (the suite
-    // allows four periods an iteration), so the record does not grow by copying as it runs.
+    // allows four periods an iteration), so the record does not grow by copying as it runs; in
+    // the record of this thread's last run, whose pages are already in memory (a fresh one
+    // takes a page fault every 256 strobes, inside the timed run).
+    host.steps = STEP_RECORD.take();
+    host.steps.clear();
     let period = u64::from(model.profile.cycles_per_iteration()).max(1);
     let expected = (max_cycles / (4 * period)).min(1 << 21);
     host.steps.reserve(usize::try_from(expected).unwrap_or(0));
@@ -273,8 +282,10 @@ pub fn run_words_with(
         .finish(&m)
         .map_err(|e| HarnessError::Machine(format!("observer: {e}")))?;
     let wall_seconds = started.elapsed().as_secs_f64();
+    let strobes = host.steps.iter().map(|e| (e.cycle, e.steps)).collect();
+    STEP_RECORD.set(core::mem::take(&mut host.steps));
     Ok(MachineRun {
-        strobes: host.steps.iter().map(|e| (e.cycle, e.steps)).collect(),
+        strobes,
         cycles: m.cycles(),
         stop: stop.reason,
         fault: m.fault_register(),

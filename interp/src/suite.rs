@@ -72,6 +72,8 @@ pub fn run_one(
     let words = job_words(job, model, program)?;
     let run = model.run(job, Form::Fixed)?;
     let mut meter = IterationMeter::new(program)?;
+    // An iteration a strobe (and the set-up's few): the record does not grow by copying.
+    meter.iterations.reserve(run.records.len() + 64);
     let period = model.profile.cycles_per_iteration();
     // An iteration that overruns its period still runs (the tick waits): allow 4 periods each.
     let max_cycles = (run.records.len() as u64 + 100) * 4 * u64::from(period) + 100_000;
