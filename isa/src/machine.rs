@@ -504,13 +504,11 @@ impl StepFormer {
     pub fn strobe(&mut self, hold: bool) -> [i8; JOINTS] {
         // Formed in registers and stored once (an emulator reads the steps right after: a
         // wider load of bytes just stored one by one stalls the host).
-        let mut latch = [0; JOINTS];
-        if !hold {
-            for (j, step) in latch.iter_mut().enumerate() {
-                let lever = if self.lever_neg[j] { -1 } else { 1 };
-                *step = -lever * self.err[j];
-            }
-        }
+        let latch = if hold {
+            [0; JOINTS]
+        } else {
+            lever_times_error(&self.err, &self.lever_neg)
+        };
         self.err = [0; JOINTS];
         self.latch = latch;
         latch
@@ -530,6 +528,26 @@ impl StepFormer {
         }
         w
     }
+}
+
+/// `-lever * err` for each joint (an error sign -1, 0 or +1, a lever -1 when `lever_neg`),
+/// all six at once in the bytes of one word: an error's byte is 0xFF, 0 or 1, so bit 0 is set
+/// unless it is 0, and negating a non-zero one flips bits 1 to 7; a positive lever negates.
+/// (An emulator strobes millions of times a second; the compiler's vectors for six bytes take
+/// three times the instructions.)
+#[inline]
+fn lever_times_error(err: &[i8; JOINTS], lever_neg: &[bool; JOINTS]) -> [i8; JOINTS] {
+    debug_assert!(err.iter().all(|e| (-1..=1).contains(e)), "error signs");
+    let (mut e, mut l) = ([0u8; 8], [0u8; 8]);
+    for j in 0..JOINTS {
+        e[j] = err[j] as u8;
+        l[j] = u8::from(lever_neg[j]);
+    }
+    let (e, l) = (u64::from_le_bytes(e), u64::from_le_bytes(l));
+    const LOW: u64 = 0x0101_0101_0101_0101;
+    let flip = e & !l & LOW;
+    let steps = (e ^ flip * 0xFE).to_le_bytes();
+    core::array::from_fn(|j| steps[j] as i8)
 }
 
 /// The host mailbox: a FIFO the host fills and the microprogram empties.

@@ -241,3 +241,31 @@ fn mailbox_is_a_bounded_fifo() {
     assert_eq!(m.pop(), Some(1));
     assert_eq!(m.space(), 1);
 }
+
+/// The strobe gives `-lever * err` per joint for every error sign and lever of all six joints
+/// (its word-at-once form against the formula), clears the errors, loads the latch, and steps
+/// nothing while the fault register holds motion.
+#[test]
+fn strobe_is_minus_lever_times_error_for_every_latch() {
+    use isa::machine::{JOINTS, StepFormer};
+    for code in 0..(3u32.pow(JOINTS as u32) << JOINTS) {
+        let mut f = StepFormer::default();
+        let mut rest = code;
+        for j in 0..JOINTS {
+            f.err[j] = (rest % 3) as i8 - 1;
+            rest /= 3;
+        }
+        for j in 0..JOINTS {
+            f.lever_neg[j] = rest >> j & 1 != 0;
+        }
+        let expected: [i8; JOINTS] = core::array::from_fn(|j| {
+            let lever = if f.lever_neg[j] { -1 } else { 1 };
+            -lever * f.err[j]
+        });
+        let mut held = f;
+        assert_eq!(f.strobe(false), expected, "{code}");
+        assert_eq!((f.latch, f.err), (expected, [0; JOINTS]));
+        assert_eq!(held.strobe(true), [0; JOINTS]);
+        assert_eq!((held.latch, held.err), ([0; JOINTS], [0; JOINTS]));
+    }
+}
