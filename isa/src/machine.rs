@@ -546,7 +546,7 @@ fn lever_times_error(err: &[i8; JOINTS], lever_neg: &[bool; JOINTS]) -> [i8; JOI
     let (e, l) = (u64::from_le_bytes(e), u64::from_le_bytes(l));
     const LOW: u64 = 0x0101_0101_0101_0101;
     let flip = e & !l & LOW;
-    let steps = (e ^ flip * 0xFE).to_le_bytes();
+    let steps = (e ^ (flip * 0xFE)).to_le_bytes();
     core::array::from_fn(|j| steps[j] as i8)
 }
 
