@@ -9,7 +9,8 @@
 //! one after another on one thread, each on a new machine with the iteration meter as the
 //! suite runs them, for `EMU_RUNS` rounds: the first round compiles as the suite does, the later
 //! ones find every function compiled. Each round's rate is its cycles over the sum of its runs'
-//! host time, the suite's figure.
+//! host time, the suite's figure. `EMU_VERBOSE=1` also prints each run: profile, job, its
+//! cycles (millions), its host time (ms) and its rate (M cycles/s).
 
 use interp::harness::{IterationMeter, Microprogram, job_words, run_words_with};
 use robot::kinematics::Geometry;
@@ -130,7 +131,7 @@ fn suite_rounds(root: &Path, rounds: usize) {
                 seconds += r.wall_seconds;
                 if std::env::var_os("EMU_VERBOSE").is_some() {
                     eprintln!(
-                        "{} {} {:.2}M {:.2}ms {:.1}",
+                        "{} {} {:.2} M cycles, {:.2} ms, {:.1} M cycles/s",
                         profile,
                         job.name,
                         r.cycles as f64 / 1e6,
