@@ -598,7 +598,7 @@ fn angle_bits(angles: &AngleUnit) -> u16 {
     let n = angles.n;
     let half = n / 2;
     let t1 = angles.counters[0];
-    // Two subtractions at most, without a jump (a count is below `n`, at most `2 half + 1`).
+    // Two subtractions at most, without a jump (a count is below `n`, so at most `2 half`).
     let mut m = t1;
     if half != 0 {
         m -= if m >= half { half } else { 0 };
