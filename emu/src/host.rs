@@ -157,7 +157,7 @@ fn step_lanes(steps: &[i8; JOINTS]) -> (u64, u64) {
     }
     let x = u64::from_le_bytes(bytes);
     // A step is -1, 0 or +1: bit 0 of its byte is set unless it is 0, bit 7 when it is -1.
-    const LOW: u64 = 0x0001_0101_0101_0101;
+    const LOW: u64 = 0x0000_0101_0101_0101;
     (x & LOW, (x >> 7) & LOW)
 }
 
