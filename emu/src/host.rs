@@ -151,11 +151,7 @@ const LANE_STROBES: u32 = 255;
 /// Byte `j` of each of the steps: 1 where joint `j` stepped at all, and 1 where it stepped down.
 #[inline]
 fn step_lanes(steps: &[i8; JOINTS]) -> (u64, u64) {
-    let mut bytes = [0; 8];
-    for (b, &s) in bytes.iter_mut().zip(steps) {
-        *b = s as u8;
-    }
-    let x = u64::from_le_bytes(bytes);
+    let x = isa::machine::joint_bytes(steps);
     // A step is -1, 0 or +1: bit 0 of its byte is set unless it is 0, bit 7 when it is -1.
     const LOW: u64 = 0x0000_0101_0101_0101;
     (x & LOW, (x >> 7) & LOW)

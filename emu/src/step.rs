@@ -397,11 +397,7 @@ pub(crate) fn count_steps(
     let mut counters = angles.counters;
     // The steps as the bytes of one word, each joint's taken out by a shift: scalar code, which
     // is shorter here than the vector code the compiler makes of six bytes and six words.
-    let mut bytes = [0; 8];
-    for (b, &s) in bytes.iter_mut().zip(steps) {
-        *b = s as u8;
-    }
-    let packed = u64::from_le_bytes(bytes);
+    let packed = isa::machine::joint_bytes(steps);
     for (j, c) in counters.iter_mut().enumerate() {
         let s = i32::from((packed >> (8 * j)) as u8 as i8);
         // A count stays below `n`: one step up or down passes `n - 1` or 0 only by wrapping,

@@ -530,20 +530,26 @@ impl StepFormer {
     }
 }
 
+/// Six bytes of the joints (-1, 0 or +1 each, or 0 and 1) as one word: byte `j` is joint `j`'s,
+/// bytes 6 and 7 are 0, so all six are worked on at once (an emulator strobes millions of times a
+/// second, and the compiler's vectors for six bytes take several times the instructions).
+#[inline]
+pub fn joint_bytes(bytes: &[i8; JOINTS]) -> u64 {
+    let mut word = [0u8; 8];
+    for (w, &b) in word.iter_mut().zip(bytes) {
+        *w = b as u8;
+    }
+    u64::from_le_bytes(word)
+}
+
 /// `-lever * err` for each joint (an error sign -1, 0 or +1, a lever -1 when `lever_neg`),
 /// all six at once in the bytes of one word: an error's byte is 0xFF, 0 or 1, so bit 0 is set
-/// unless it is 0, and negating a non-zero one flips bits 1 to 7; a positive lever negates.
-/// (An emulator strobes millions of times a second; the compiler's vectors for six bytes take
-/// three times the instructions.)
+/// unless it is 0, and negating a non-zero one flips bits 1 to 7; a positive lever negates
+/// ([`joint_bytes`]).
 #[inline]
 fn lever_times_error(err: &[i8; JOINTS], lever_neg: &[bool; JOINTS]) -> [i8; JOINTS] {
     debug_assert!(err.iter().all(|e| (-1..=1).contains(e)), "error signs");
-    let (mut e, mut l) = ([0u8; 8], [0u8; 8]);
-    for j in 0..JOINTS {
-        e[j] = err[j] as u8;
-        l[j] = u8::from(lever_neg[j]);
-    }
-    let (e, l) = (u64::from_le_bytes(e), u64::from_le_bytes(l));
+    let (e, l) = (joint_bytes(err), joint_bytes(&lever_neg.map(i8::from)));
     const LOW: u64 = 0x0101_0101_0101_0101;
     let flip = e & !l & LOW;
     let steps = (e ^ (flip * 0xFE)).to_le_bytes();
