@@ -99,47 +99,34 @@ fn main() {
     }
 }
 
-/// `EMU_JOB=suite`: the main job's jobs in rounds on one thread (see the module's doc).
+/// `EMU_JOB=suite`: the main job's jobs in rounds on one thread (see the module's doc), each
+/// run as the main job runs it (`suite::run_one`).
 fn suite_rounds(root: &Path, rounds: usize) {
-    let mut jobs = robot::job::default_suite();
-    jobs.extend(interp::design::random_set(20, 1985, 500.0));
+    use interp::suite::{RANDOM_JOBS, RANDOM_SEED, main_jobs, run_one};
+    let jobs = main_jobs(RANDOM_JOBS, RANDOM_SEED);
     for profile in ["paper", "precision"] {
         let p = Profile::builtin(profile).expect("a built-in profile");
         let model = Interpolator::new(Geometry::PAPER, &p).expect("the profile's model");
         let program = Microprogram::assemble(root, profile).expect("the microprogram");
-        let period = u64::from(p.cycles_per_iteration());
         let mut shown = Vec::new();
         for _ in 0..rounds {
             let (mut cycles, mut seconds, mut compiling) = (0u64, 0.0, 0.0);
             for job in &jobs {
-                let words = job_words(job, &model, &program).expect("the job's words");
-                let run = model
-                    .run(job, robot::track::Form::Fixed)
-                    .expect("the model");
-                let limit = (run.records.len() as u64 + 100) * 4 * period + 100_000;
-                let mut meter = IterationMeter::new(&program).expect("the meter");
-                let r = run_words_with(
-                    &program,
-                    &model,
-                    words,
-                    limit,
-                    &mut meter,
-                    emu::Options::strict(),
-                )
-                .expect("the run");
+                let r = run_one(&program, &model, job, emu::Options::strict()).expect("the run");
+                let host_seconds = r.cycles as f64 / r.emulated_hz;
                 cycles += r.cycles;
-                seconds += r.wall_seconds;
+                seconds += host_seconds;
+                compiling += r.compile_seconds;
                 if std::env::var_os("EMU_VERBOSE").is_some() {
                     eprintln!(
                         "{} {} {:.2} M cycles, {:.2} ms, {:.1} M cycles/s",
                         profile,
                         job.name,
                         r.cycles as f64 / 1e6,
-                        r.wall_seconds * 1e3,
-                        r.cycles as f64 / r.wall_seconds / 1e6
+                        host_seconds * 1e3,
+                        r.emulated_hz / 1e6
                     );
                 }
-                compiling += r.jit.compile_time.as_secs_f64();
             }
             shown.push(format!(
                 "{:.1} ({:.3} of {:.3} s compiling)",

@@ -53,10 +53,10 @@ enum Command {
         #[arg(long)]
         json: Option<String>,
         /// Fixed-seed random reachable jobs (robot::random) added to the default suite.
-        #[arg(long, default_value = "20")]
+        #[arg(long, default_value_t = interp::suite::RANDOM_JOBS)]
         random: usize,
         /// Seed of the random jobs.
-        #[arg(long, default_value = "1985")]
+        #[arg(long, default_value_t = interp::suite::RANDOM_SEED)]
         seed: u64,
         /// Job files (TOML, docs/jobs.md) to run instead of the default suite and random jobs.
         #[arg(long = "job", value_name = "FILE.toml")]
@@ -301,8 +301,7 @@ fn main() -> ExitCode {
                 }
             }
             if files.is_empty() {
-                jobs = robot::job::default_suite();
-                jobs.extend(interp::design::random_set(random, seed, 500.0));
+                jobs = interp::suite::main_jobs(random, seed);
             }
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));

@@ -61,6 +61,19 @@ pub struct JobResult {
     pub fault: u32,
 }
 
+/// The main job's random jobs: how many, and their seed (`interp suite --random`, `--seed`).
+pub const RANDOM_JOBS: usize = 20;
+/// See [`RANDOM_JOBS`].
+pub const RANDOM_SEED: u64 = 1985;
+
+/// The main job's jobs: the default suite, then `random` fixed-seed random reachable jobs at
+/// 500 mm/s (`robot::random`).
+pub fn main_jobs(random: usize, seed: u64) -> Vec<Job> {
+    let mut jobs = robot::job::default_suite();
+    jobs.extend(crate::design::random_set(random, seed, 500.0));
+    jobs
+}
+
 /// Runs one job on the machine (with these emulator options; the main job's are
 /// `emu::Options::strict()`) and the model.
 pub fn run_one(
