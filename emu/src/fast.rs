@@ -46,6 +46,7 @@ use crate::machine::{Fault, Machine, NO_BLOCK, NOT_A_BLOCK};
 use crate::mark;
 use crate::observe::Observer;
 use crate::pipe::{self, Pipe, Stage};
+#[cfg(debug_assertions)]
 use crate::step::count_steps;
 use isa::am2901::FastAlu;
 use isa::am2910::{ADDRESS_MASK, EMPTY_TOS, Events, MAX_STACK_DEPTH, Sequencer};
@@ -98,7 +99,10 @@ struct Hooks<'a, 'm> {
 }
 
 impl crate::jit::Callbacks for Hooks<'_, '_> {
-    /// `Core::strobe`, its event kept after the call's first `marks` mark events.
+    /// `Core::strobe`, its event kept after the call's first `marks` mark events. The sums it
+    /// refreshes are the call's (`Core::run_compiled` takes them back after the call). Inlined
+    /// into the code's callback (`jit::strobe_hook`): one call a strobe.
+    #[inline(always)]
     fn strobe(
         &mut self,
         cycle: u64,
@@ -106,10 +110,10 @@ impl crate::jit::Callbacks for Hooks<'_, '_> {
         sums: &mut [u32; 16],
         marks: usize,
     ) -> u32 {
-        let event = self.core.strobe(self.start + cycle);
-        if event.steps != [0; JOINTS] {
-            *sums = self.core.sums;
-        }
+        let event = StepEvent {
+            cycle: self.start + cycle,
+            steps: self.core.step(sums),
+        };
         if self.reads_steps {
             *latch_word = self.core.steps.latch_word();
         }
@@ -334,14 +338,24 @@ impl Core<'_> {
     /// block, so the next word is the first to see them).
     #[inline(never)]
     fn strobe(&mut self, cycle: u64) -> StepEvent {
-        let steps = self.steps.strobe(self.hold);
-        if steps != [0; JOINTS] {
-            let counters = count_steps(self.angles, &steps);
-            self.sums = angle_sums(&counters);
-            self.moved = true;
-            self.live = (self.live & !ANGLE_BITS) | angle_bits(self.angles);
-        }
+        let mut sums = self.sums;
+        let steps = self.step(&mut sums);
+        self.sums = sums;
         StepEvent { cycle, steps }
+    }
+
+    /// The strobe's edge: the steps, the counters they move, and the index adder's `sums` and
+    /// the angle comparators after them.
+    #[inline(always)]
+    fn step(&mut self, sums: &mut [u32; 16]) -> [i8; JOINTS] {
+        let steps = self.steps.strobe(self.hold);
+        let packed = isa::machine::joint_bytes(&steps);
+        if packed != 0 {
+            let bits = step_angles(self.angles, packed, sums);
+            self.moved = true;
+            self.live = (self.live & !ANGLE_BITS) | bits;
+        }
+        steps
     }
 
     /// Runs a compiled block (`jit`) on this state: the machine's registers go in through
@@ -416,6 +430,7 @@ impl Core<'_> {
             *ram = state.ram;
             *q = state.q;
         }
+        self.sums = state.sums;
         self.sr = state.sr as u8;
         self.data = state.data;
         self.table_busy = state.busy;
@@ -558,13 +573,19 @@ impl Modulus {
 
 /// `Core::sums` for these counters (each in `0..n`: every writer wraps them).
 fn angle_sums(c: &[u32; JOINTS]) -> [u32; 16] {
-    use isa::microword::AngleSel;
     let mut sums = [0; 16];
+    set_angle_sums(&mut sums, c);
+    sums
+}
+
+/// The counters' entries of `sums` (the others are always 0: ZERO and the codes past T234).
+#[inline(always)]
+fn set_angle_sums(sums: &mut [u32; 16], c: &[u32; JOINTS]) {
+    use isa::microword::AngleSel;
     sums[AngleSel::T1 as usize..=AngleSel::T6 as usize].copy_from_slice(c);
     sums[AngleSel::T23 as usize] = c[1] + c[2];
     sums[AngleSel::T34 as usize] = c[2] + c[3];
     sums[AngleSel::T234 as usize] = c[1] + c[2] + c[3];
-    sums
 }
 
 /// `AngleUnit::index` without its divisions or a jump on the angle sources: `P + s Q + K +
@@ -590,14 +611,65 @@ pub(crate) const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
     | 1 << Condition::C1NEG as u16
     | 1 << Condition::LIMIT as u16;
 
-/// The angle unit's comparators as live bits (`live_bits` of its part of the live inputs):
-/// `AngleUnit::conditions` without its division (theta1 modulo half a turn by at most two
-/// subtractions: the counters are below the turn), as every strobe that steps a joint needs it.
-#[inline]
-fn angle_bits(angles: &AngleUnit) -> u16 {
-    let n = angles.n;
+/// The strobe's `steps` (`isa::machine::joint_bytes`) counted into the angle counters
+/// (`step::count_steps`), `sums` refreshed from them (`set_angle_sums`), and the comparators
+/// after them as live bits (`AngleUnit::conditions`, see [`theta1_bits`]). The joints are worked
+/// on as eight lanes of 32 bits, the last two idle, with no jump, so that the host's vectors take
+/// four at a time: a strobe that steps a joint comes every iteration.
+#[inline(always)]
+fn step_angles(angles: &mut AngleUnit, steps: u64, sums: &mut [u32; 16]) -> u16 {
+    #[cfg(debug_assertions)]
+    let before = angles.clone();
+    // Counts are below `n`, at most 2^20 (`MachineConfig`): no lane overflows.
+    let n = angles.n as i32;
+    let half = (angles.n / 2) as i32;
+    let step = steps.to_le_bytes();
+    let (mut count, mut lo, mut hi) = ([0i32; 8], [i32::MIN; 8], [i32::MAX; 8]);
+    for j in 0..JOINTS {
+        count[j] = angles.counters[j] as i32;
+        lo[j] = angles.limit_lo[j];
+        hi[j] = angles.limit_hi[j];
+    }
+    let mut outside = [0i32; 8];
+    for j in 0..8 {
+        // One step up or down passes `n - 1` or 0 only by wrapping: to `n`, or to -1.
+        let v = count[j] + i32::from(step[j] as i8);
+        let v = v + (n & (v >> 31));
+        let v = v & -i32::from(v != n);
+        count[j] = v;
+        // `AngleUnit::signed`, against the joint's limits.
+        let signed = v - (n & ((half - v) >> 31));
+        outside[j] = i32::from(signed < lo[j]) | i32::from(signed > hi[j]);
+    }
+    let counters: [u32; JOINTS] = core::array::from_fn(|j| count[j] as u32);
+    angles.counters = counters;
+    set_angle_sums(sums, &counters);
+    let limit = outside.iter().fold(0, |a, &o| a | o) != 0;
+    let bits = theta1_bits(angles.n, counters[0]) | u16::from(limit) << Condition::LIMIT as u16;
+    #[cfg(debug_assertions)]
+    {
+        let mut expected = before;
+        let steps = steps.to_le_bytes();
+        count_steps(&mut expected, &core::array::from_fn(|j| steps[j] as i8));
+        assert_eq!(angles.counters, expected.counters, "the counters' steps");
+        let (t1xy, s1neg, c1neg, limit) = angles.conditions();
+        assert_eq!(
+            bits,
+            u16::from(t1xy) << Condition::T1XY as u16
+                | u16::from(s1neg) << Condition::S1NEG as u16
+                | u16::from(c1neg) << Condition::C1NEG as u16
+                | u16::from(limit) << Condition::LIMIT as u16,
+            "the angle comparators"
+        );
+    }
+    bits
+}
+
+/// Theta1's comparators (`AngleUnit::conditions` without its division: theta1 modulo half a
+/// turn by at most two subtractions, the count being below the turn) as live bits.
+#[inline(always)]
+fn theta1_bits(n: u32, t1: u32) -> u16 {
     let half = n / 2;
-    let t1 = angles.counters[0];
     // Two subtractions at most, without a jump (a count is below `n`, so at most `2 half`).
     let mut m = t1;
     if half != 0 {
@@ -608,22 +680,9 @@ fn angle_bits(angles: &AngleUnit) -> u16 {
     let t1xy = (8 * m > n64) & (8 * m < 3 * n64);
     let s1neg = 2 * t1 > n64;
     let c1neg = (4 * t1 > n64) & (4 * t1 < 3 * n64);
-    // `AngleUnit::signed` per joint against its limits, every joint at once (no jump).
-    let mut limit = false;
-    for j in 0..JOINTS {
-        let c = angles.counters[j];
-        let a = c as i32 - if c > half { n as i32 } else { 0 };
-        limit |= (a < angles.limit_lo[j]) | (a > angles.limit_hi[j]);
-    }
-    debug_assert_eq!(
-        (t1xy, s1neg, c1neg, limit),
-        angles.conditions(),
-        "the angle comparators"
-    );
     u16::from(t1xy) << Condition::T1XY as u16
         | u16::from(s1neg) << Condition::S1NEG as u16
         | u16::from(c1neg) << Condition::C1NEG as u16
-        | u16::from(limit) << Condition::LIMIT as u16
 }
 
 /// The flags of what `Core::rare` does.
@@ -1126,8 +1185,9 @@ fn deliver<H: Host + ?Sized, O: Observer + ?Sized>(
     host: &mut H,
     event: &StepEvent,
 ) -> Flow {
-    for e in events.drain(..) {
-        observer.mark(&e);
+    if !events.is_empty() {
+        observer.mark_events(events);
+        events.clear();
     }
     host.step(event)
 }
@@ -1145,10 +1205,10 @@ fn deliver_batched<H: Host + ?Sized, O: Observer + ?Sized>(
     let mut taken = 0;
     let mut flow = Flow::Continue;
     for (before, event) in batched.drain(..) {
-        for e in &events[taken..before] {
-            observer.mark(e);
+        if before > taken {
+            observer.mark_events(&events[taken..before]);
+            taken = before;
         }
-        taken = before;
         if host.step(&event) == Flow::Pause {
             flow = Flow::Pause;
         }

@@ -1016,6 +1016,55 @@ struct Emitter<'f, 'p> {
     emitted: usize,
 }
 
+/// Memory the code reads and writes, in regions that never share a byte, so that Cranelift's
+/// alias analysis (in the optimized function) keeps a load's value across the stores of the
+/// others and drops a store that a later one overwrites: the RAM words written every cycle do
+/// not make the code load the angle sums again. Memory of no region (`State`'s scalars) may
+/// alias all of them.
+#[derive(Clone, Copy)]
+enum Region {
+    /// The Am2901's RAM and Q in `State`.
+    Registers,
+    /// The angle sums in `State` and the counters (the strobe callback writes them: a call).
+    Angles,
+    /// The step former's error and lever latches.
+    Latches,
+    /// The scratchpad.
+    Scratch,
+    /// The Am2910's stack.
+    Stack,
+    /// The mark events' buffer.
+    Marks,
+}
+
+impl Region {
+    const ALL: [Region; 6] = [
+        Region::Registers,
+        Region::Angles,
+        Region::Latches,
+        Region::Scratch,
+        Region::Stack,
+        Region::Marks,
+    ];
+
+    /// Its alias region in a function whose regions are `ALL`, inserted in order (`Emitter::new`).
+    fn region(self) -> cranelift_codegen::ir::AliasRegion {
+        use cranelift_codegen::entity::EntityRef;
+        cranelift_codegen::ir::AliasRegion::new(self as usize)
+    }
+
+    fn description(self) -> &'static str {
+        match self {
+            Region::Registers => "RAM and Q",
+            Region::Angles => "angle sums and counters",
+            Region::Latches => "step latches",
+            Region::Scratch => "scratchpad",
+            Region::Stack => "Am2910 stack",
+            Region::Marks => "mark events",
+        }
+    }
+}
+
 /// Memory that the call does not change: K, the sockets, the tables, the budget. Its loads are
 /// pure for Cranelift (`can_move`: every address the code forms is valid on every path, the
 /// sockets it reads being loaded by the program's key), so repeated loads of a socket's
@@ -1039,10 +1088,10 @@ fn held() -> MemFlagsData {
     MemFlagsData::trusted().with_readonly()
 }
 
-/// Memory that the strobe callback changes (the angle counters and sums): plain loads, which
-/// Cranelift may merge between calls (and the code's stores), not across them.
-fn moving() -> MemFlagsData {
-    MemFlagsData::trusted()
+/// Plain memory in `region` ([`Region`]). The angles' (which the strobe callback changes) are
+/// loads that Cranelift may merge between calls (and across the code's stores), not across them.
+fn in_region(region: Region) -> MemFlagsData {
+    mem().with_alias_region(Some(region.region()))
 }
 
 impl<'f, 'p> Emitter<'f, 'p> {
@@ -1080,6 +1129,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
         strobe.params.push(AbiParam::new(types::I64));
         strobe.returns.push(AbiParam::new(types::I32));
         let strobe_sig = b.import_signature(strobe);
+        // The function's regions, in the order of `Region` (`in_region`).
+        for r in Region::ALL {
+            let region = b
+                .func
+                .dfg
+                .alias_regions
+                .insert(cranelift_codegen::ir::AliasRegionData {
+                    user_id: r as u32,
+                    description: r.description().into(),
+                });
+            debug_assert_eq!(region, r.region(), "the alias regions' order");
+        }
         Emitter {
             b,
             ptr,
@@ -1422,18 +1483,27 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let at = self.b.ins().imul_imm_s(len, size);
         let at = self.b.ins().iadd(buffer, at);
         let address16 = self.b.ins().ireduce(types::I16, address);
-        self.b
-            .ins()
-            .store(mem(), address16, at, offset_of!(MarkEvent, address) as i32);
+        self.b.ins().store(
+            in_region(Region::Marks),
+            address16,
+            at,
+            offset_of!(MarkEvent, address) as i32,
+        );
         let start = self.field(types::I64, offset_of!(State, start));
         let cycle = self.b.ins().iadd(start, base);
-        self.b
-            .ins()
-            .store(mem(), cycle, at, offset_of!(MarkEvent, cycle) as i32);
+        self.b.ins().store(
+            in_region(Region::Marks),
+            cycle,
+            at,
+            offset_of!(MarkEvent, cycle) as i32,
+        );
         let kind = self.b.ins().iconst(types::I8, kind as i64);
-        self.b
-            .ins()
-            .store(mem(), kind, at, offset_of!(MarkEvent, kind) as i32);
+        self.b.ins().store(
+            in_region(Region::Marks),
+            kind,
+            at,
+            offset_of!(MarkEvent, kind) as i32,
+        );
     }
 
     /// Leaves the function with `outcome` after `k` more words of the current block.
@@ -1793,7 +1863,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let top = self.b.ins().uextend(self.ptr, top);
                 let at = self.b.ins().ishl_imm_s(top, 1);
                 let at = self.b.ins().iadd(stack, at);
-                let word = self.b.ins().load(types::I16, mem(), at, 0);
+                let word = self
+                    .b
+                    .ins()
+                    .load(types::I16, in_region(Region::Stack), at, 0);
                 Err(self.b.ins().uextend(types::I32, word))
             }
             _ => Ok(0),
@@ -1805,7 +1878,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 let at = self.b.ins().ishl_imm_s(at, 1);
                 let at = self.b.ins().iadd(stack, at);
                 let v = self.b.ins().iconst(types::I16, i64::from(upc));
-                self.b.ins().store(mem(), v, at, 0);
+                self.b.ins().store(in_region(Region::Stack), v, at, 0);
                 self.set_field(new, offset_of!(State, sp));
             }
             ST_POP => {
@@ -2182,7 +2255,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
         if op.touches & touch::SCRATCH_WRITE != 0 {
             let p = self.pointer(offset_of!(State, scratch));
             let addr = isa::machine::Scratchpad::address(op.imm) as i32;
-            self.b.ins().store(mem(), alu.y, p, addr * 4);
+            self.b
+                .ins()
+                .store(in_region(Region::Scratch), alu.y, p, addr * 4);
         }
         if op.touches & touch::STEP_FORMER != 0 {
             self.step_former(op, &alu, sr);
@@ -2217,7 +2292,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
             DSource::ANG => match isa::machine::joint_index(op.stj) {
                 Some(j) => {
                     let p = self.pointer(offset_of!(State, counters));
-                    self.b.ins().load(types::I32, moving(), p, (j * 4) as i32)
+                    self.b
+                        .ins()
+                        .load(types::I32, in_region(Region::Angles), p, (j * 4) as i32)
                 }
                 None => self.c32(0),
             },
@@ -2225,7 +2302,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
             DSource::SCR => {
                 let p = self.pointer(offset_of!(State, scratch));
                 let addr = isa::machine::Scratchpad::address(op.imm) as i32;
-                self.b.ins().load(types::I32, mem(), p, addr * 4)
+                self.b
+                    .ins()
+                    .load(types::I32, in_region(Region::Scratch), p, addr * 4)
             }
             _ => self.c32(op.d_const),
         }
@@ -2521,23 +2600,36 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The register's value (RAM word `r`).
     fn reg_value(&mut self, r: usize) -> Value {
-        self.b.ins().load(types::I32, mem(), self.st, ram_offset(r))
+        self.b.ins().load(
+            types::I32,
+            in_region(Region::Registers),
+            self.st,
+            ram_offset(r),
+        )
     }
 
     fn set_ram(&mut self, r: usize, v: Value) {
-        self.b.ins().store(mem(), v, self.st, ram_offset(r));
+        self.b
+            .ins()
+            .store(in_region(Region::Registers), v, self.st, ram_offset(r));
     }
 
     fn q_value(&mut self) -> Value {
-        self.b
-            .ins()
-            .load(types::I32, mem(), self.st, offset_of!(State, q) as i32)
+        self.b.ins().load(
+            types::I32,
+            in_region(Region::Registers),
+            self.st,
+            offset_of!(State, q) as i32,
+        )
     }
 
     fn set_q(&mut self, v: Value) {
-        self.b
-            .ins()
-            .store(mem(), v, self.st, offset_of!(State, q) as i32);
+        self.b.ins().store(
+            in_region(Region::Registers),
+            v,
+            self.st,
+            offset_of!(State, q) as i32,
+        );
     }
 
     /// `isa::machine::linkage_sources` for a constant linkage and direction: the bits (0 or 1)
@@ -2647,31 +2739,39 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// `fast::table_index`: `P + s Q + K + offset`, reduced modulo the turn.
     fn index(&mut self, op: &Op) -> Value {
         let st = self.st;
-        // An index adder operand: `sums[sel]`, where `sums[0]` (ZERO) is 0.
-        let mut operand = |sel: usize| {
-            if sel == 0 {
-                self.c32(0)
-            } else {
+        // The index adder's operands are `sums[sel]`; zero terms (`sums[0]`, ZERO; K0, which
+        // reads as zero; a zero offset) add nothing.
+        let mut terms = Vec::with_capacity(3);
+        for sel in [op.tp as usize & 15, op.tq as usize & 15] {
+            if sel != 0 {
                 let at = offset_of!(State, sums) + sel * 4;
-                self.b.ins().load(types::I32, moving(), st, at as i32)
+                terms.push(
+                    self.b
+                        .ins()
+                        .load(types::I32, in_region(Region::Angles), st, at as i32),
+                );
             }
-        };
-        let p = operand(op.tp as usize & 15);
-        let q = operand(op.tq as usize & 15);
-        let q = if op.index_negate != 0 {
-            self.b.ins().ineg(q)
-        } else {
-            q
-        };
+        }
+        if op.index_negate != 0 && op.tq as usize & 15 != 0 {
+            let q = terms.pop().expect("the Q operand");
+            let q = self.b.ins().ineg(q);
+            terms.push(q);
+        }
         let tk = usize::from(op.tk) & (isa::machine::KREGS - 1);
-        let at = offset_of!(State, k) + tk * 4;
-        let k = self.b.ins().load(types::I32, held(), self.st, at as i32);
-        let v = self.b.ins().iadd(p, q);
-        let v = self.b.ins().iadd(v, k);
-        let v = self
-            .b
-            .ins()
-            .iadd_imm_s(v, i64::from(op.index_offset as i32));
+        if tk != 0 {
+            let at = offset_of!(State, k) + tk * 4;
+            terms.push(self.b.ins().load(types::I32, held(), st, at as i32));
+        }
+        let mut v = match terms.split_first() {
+            Some((&first, rest)) => rest.iter().fold(first, |v, &t| self.b.ins().iadd(v, t)),
+            None => self.c32(0),
+        };
+        if op.index_offset != 0 {
+            v = self
+                .b
+                .ins()
+                .iadd_imm_s(v, i64::from(op.index_offset as i32));
+        }
         let n = self.turn;
         if n.is_power_of_two() {
             self.b.ins().band_imm_s(v, i64::from(n - 1))
@@ -2694,7 +2794,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         if op.step_err.iter().any(|&e| e != STEP_KEEP) {
             let p = self.pointer(offset_of!(State, err));
             let v = self.pick(&op.step_err, alu.n, alu.z, p, j);
-            self.b.ins().store(mem(), v, p, j);
+            self.b.ins().store(in_region(Region::Latches), v, p, j);
         }
         if op.step_lever.iter().any(|&e| e != STEP_KEEP) {
             let cond = if op.cond_mode == COND_ALWAYS {
@@ -2705,7 +2805,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             };
             let p = self.pointer(offset_of!(State, lever));
             let v = self.pick(&op.step_lever, alu.n, cond, p, j);
-            self.b.ins().store(mem(), v, p, j);
+            self.b.ins().store(in_region(Region::Latches), v, p, j);
         }
     }
 
@@ -2716,7 +2816,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let mut old = None;
         let mut entry = |e: &mut Self, v: i8| {
             if v == STEP_KEEP {
-                *old.get_or_insert_with(|| e.b.ins().load(types::I8, mem(), latch, j))
+                *old.get_or_insert_with(|| {
+                    e.b.ins()
+                        .load(types::I8, in_region(Region::Latches), latch, j)
+                })
             } else {
                 e.b.ins().iconst(types::I8, i64::from(v))
             }

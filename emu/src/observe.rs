@@ -118,6 +118,15 @@ pub trait Observer {
     fn mark(&mut self, event: &MarkEvent) {
         let _ = event;
     }
+
+    /// [`Observer::mark`] for each of `events`, in order: the emulator hands the events its
+    /// native code recorded over in runs, and an observer that has many may take a run at once.
+    /// The default calls `mark` for each.
+    fn mark_events(&mut self, events: &[MarkEvent]) {
+        for e in events {
+            self.mark(e);
+        }
+    }
 }
 
 /// The observer that wants nothing: runs stay in the fast loop.
@@ -140,6 +149,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn mark(&mut self, event: &MarkEvent) {
         (**self).mark(event);
     }
+    fn mark_events(&mut self, events: &[MarkEvent]) {
+        (**self).mark_events(events);
+    }
     fn begin(&mut self, machine: &Machine) {
         (**self).begin(machine);
     }
@@ -160,6 +172,9 @@ impl<O: Observer + ?Sized> Observer for Box<O> {
     }
     fn mark(&mut self, event: &MarkEvent) {
         (**self).mark(event);
+    }
+    fn mark_events(&mut self, events: &[MarkEvent]) {
+        (**self).mark_events(events);
     }
     fn begin(&mut self, machine: &Machine) {
         (**self).begin(machine);

@@ -10,7 +10,8 @@
 //! suite runs them, for `EMU_RUNS` rounds: the first round compiles as the suite does, the later
 //! ones find every function compiled. Each round's rate is its cycles over the sum of its runs'
 //! host time, the suite's figure. `EMU_VERBOSE=1` also prints each run: profile, job, its
-//! cycles (millions), its host time (ms) and its rate (M cycles/s).
+//! cycles (millions), its host time (ms) and its rate (M cycles/s). `EMU_PROFILE=paper` (or
+//! `precision`) runs that profile alone (for a profiler's count of one).
 
 use interp::harness::{IterationMeter, Microprogram, job_words, run_words_with};
 use robot::kinematics::Geometry;
@@ -45,7 +46,7 @@ fn main() {
         eprintln!("no job `{job_name}` in the default suite");
         std::process::exit(2);
     };
-    for profile in ["paper", "precision"] {
+    for profile in profiles() {
         let p = Profile::builtin(profile).expect("a built-in profile");
         let model = Interpolator::new(Geometry::PAPER, &p).expect("the profile's model");
         let program = Microprogram::assemble(&root, profile).expect("the microprogram");
@@ -99,12 +100,27 @@ fn main() {
     }
 }
 
+/// The profiles to run: both, or the one `EMU_PROFILE` names.
+fn profiles() -> Vec<&'static str> {
+    let all = ["paper", "precision"];
+    match std::env::var("EMU_PROFILE") {
+        Ok(p) => match all.into_iter().find(|&a| a == p) {
+            Some(a) => vec![a],
+            None => {
+                eprintln!("no profile `{p}` (paper or precision)");
+                std::process::exit(2);
+            }
+        },
+        Err(_) => all.to_vec(),
+    }
+}
+
 /// `EMU_JOB=suite`: the main job's jobs in rounds on one thread (see the module's doc), each
 /// run as the main job runs it (`suite::run_one`).
 fn suite_rounds(root: &Path, rounds: usize) {
     use interp::suite::{RANDOM_JOBS, RANDOM_SEED, main_jobs, run_one};
     let jobs = main_jobs(RANDOM_JOBS, RANDOM_SEED);
-    for profile in ["paper", "precision"] {
+    for profile in profiles() {
         let p = Profile::builtin(profile).expect("a built-in profile");
         let model = Interpolator::new(Geometry::PAPER, &p).expect("the profile's model");
         let program = Microprogram::assemble(root, profile).expect("the microprogram");

@@ -364,7 +364,8 @@ fn self_waits(program: &Microprogram, cc: isa::microword::Condition) -> Vec<u16>
 pub struct IterationMeter {
     wait: Vec<bool>,
     marks: Vec<u16>,
-    next_seg: u16,
+    /// The word before `next_seg` (`seg_wait`): an iteration that leaves it changes segments.
+    before_next_seg: u16,
     start: Option<u64>,
     waited: u64,
     wait_from: Option<u64>,
@@ -386,13 +387,14 @@ impl IterationMeter {
             wait[usize::from(a)] = true;
             marks.push(a);
         }
-        let next_seg = program.label("next_seg")? as u16;
+        let next_seg = program.label("next_seg")? as usize;
+        let before_next_seg = ((next_seg + words - 1) % words) as u16;
         marks.sort_unstable();
         marks.dedup();
         Ok(IterationMeter {
             wait,
             marks,
-            next_seg,
+            before_next_seg,
             ..IterationMeter::default()
         })
     }
@@ -447,6 +449,38 @@ impl IterationMeter {
         }
         self.iterations.push(cycles);
     }
+
+    /// A mark event of a wait word (`Observer::mark`).
+    #[inline]
+    fn wait_event(&mut self, e: &emu::MarkEvent) {
+        use emu::MarkKind::{Enter, Leave};
+        if !self
+            .wait
+            .get(usize::from(e.address))
+            .copied()
+            .unwrap_or(false)
+        {
+            return;
+        }
+        match e.kind {
+            Enter => self.wait_from = Some(e.cycle),
+            // A wait lets go into the word after it: an iteration starts (and the one before it
+            // ends) in this cycle.
+            Leave => {
+                if let Some(from) = self.wait_from.take() {
+                    self.waited += e.cycle - from;
+                }
+                if let Some(start) = self.start {
+                    self.push(e.cycle - start - self.waited);
+                }
+                // At next_seg (the word after seg_wait) an iteration of its own sets up the
+                // next segment (or ends the job).
+                self.changing = e.address == self.before_next_seg;
+                self.start = Some(e.cycle);
+                self.waited = 0;
+            }
+        }
+    }
 }
 
 impl emu::Observer for IterationMeter {
@@ -463,28 +497,12 @@ impl emu::Observer for IterationMeter {
     }
 
     fn mark(&mut self, e: &emu::MarkEvent) {
-        use emu::MarkKind::{Enter, Leave};
-        if !self.wait[usize::from(e.address)] {
-            return;
-        }
-        match e.kind {
-            Enter => self.wait_from = Some(e.cycle),
-            // A wait lets go into the word after it: an iteration starts (and the one before it
-            // ends) in this cycle.
-            Leave => {
-                if let Some(from) = self.wait_from.take() {
-                    self.waited += e.cycle - from;
-                }
-                if let Some(start) = self.start {
-                    self.push(e.cycle - start - self.waited);
-                }
-                // At next_seg (the word after seg_wait) an iteration of its own sets up the
-                // next segment (or ends the job).
-                let after = (usize::from(e.address) + 1) % self.wait.len();
-                self.changing = after == usize::from(self.next_seg);
-                self.start = Some(e.cycle);
-                self.waited = 0;
-            }
+        self.wait_event(e);
+    }
+
+    fn mark_events(&mut self, events: &[emu::MarkEvent]) {
+        for e in events {
+            self.wait_event(e);
         }
     }
 

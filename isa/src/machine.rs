@@ -284,7 +284,9 @@ impl AngleUnit {
         let n = self.n as i64;
         let pv = self.angle(p) as i64;
         let qv = self.angle(q) as i64;
-        let kv = self.k[(k as usize) & (KREGS - 1)] as i64;
+        // K0 reads as zero, whatever its register holds.
+        let k = (k as usize) & (KREGS - 1);
+        let kv = if k == 0 { 0 } else { i64::from(self.k[k]) };
         let off = if quarter == Quarter::COS { n / 4 } else { 0 };
         let qs = if s == Sign::MINUS { -qv } else { qv };
         self.wrap(pv + qs + kv + off)
