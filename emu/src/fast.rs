@@ -613,38 +613,16 @@ pub(crate) const ANGLE_BITS: u16 = 1 << Condition::T1XY as u16
 
 /// The strobe's `steps` (`isa::machine::joint_bytes`) counted into the angle counters
 /// (`step::count_steps`), `sums` refreshed from them (`set_angle_sums`), and the comparators
-/// after them as live bits (`AngleUnit::conditions`, see [`theta1_bits`]). The joints are worked
-/// on as eight lanes of 32 bits, the last two idle, with no jump, so that the host's vectors take
-/// four at a time: a strobe that steps a joint comes every iteration.
+/// after them as live bits (`AngleUnit::conditions`, see [`theta1_bits`]). A strobe that steps a
+/// joint comes every iteration: the six joints go through the host's vectors (`lanes::step`).
+/// Debug builds check the result against `count_steps` and `AngleUnit::conditions`.
 #[inline(always)]
 fn step_angles(angles: &mut AngleUnit, steps: u64, sums: &mut [u32; 16]) -> u16 {
     #[cfg(debug_assertions)]
     let before = angles.clone();
-    // Counts are below `n`, at most 2^20 (`MachineConfig`): no lane overflows.
-    let n = angles.n as i32;
-    let half = (angles.n / 2) as i32;
-    let step = steps.to_le_bytes();
-    let (mut count, mut lo, mut hi) = ([0i32; 8], [i32::MIN; 8], [i32::MAX; 8]);
-    for j in 0..JOINTS {
-        count[j] = angles.counters[j] as i32;
-        lo[j] = angles.limit_lo[j];
-        hi[j] = angles.limit_hi[j];
-    }
-    let mut outside = [0i32; 8];
-    for j in 0..8 {
-        // One step up or down passes `n - 1` or 0 only by wrapping: to `n`, or to -1.
-        let v = count[j] + i32::from(step[j] as i8);
-        let v = v + (n & (v >> 31));
-        let v = v & -i32::from(v != n);
-        count[j] = v;
-        // `AngleUnit::signed`, against the joint's limits.
-        let signed = v - (n & ((half - v) >> 31));
-        outside[j] = i32::from(signed < lo[j]) | i32::from(signed > hi[j]);
-    }
-    let counters: [u32; JOINTS] = core::array::from_fn(|j| count[j] as u32);
-    angles.counters = counters;
+    let limit = crate::lanes::step(angles, steps);
+    let counters = angles.counters;
     set_angle_sums(sums, &counters);
-    let limit = outside.iter().fold(0, |a, &o| a | o) != 0;
     let bits = theta1_bits(angles.n, counters[0]) | u16::from(limit) << Condition::LIMIT as u16;
     #[cfg(debug_assertions)]
     {

@@ -74,6 +74,8 @@ pub mod host;
 #[allow(unsafe_code)]
 mod jit;
 mod kernel;
+#[allow(unsafe_code)]
+mod lanes;
 pub mod load;
 mod machine;
 pub mod mark;

@@ -367,7 +367,7 @@ pub struct IterationMeter {
     /// The word before `next_seg` (`seg_wait`): an iteration that leaves it changes segments.
     before_next_seg: u16,
     start: Option<u64>,
-    waited: u64,
+    /// The cycle the wait of the current iteration began (its entry into a wait word).
     wait_from: Option<u64>,
     changing: bool,
     /// Busy cycles of each iteration, in order.
@@ -465,19 +465,18 @@ impl IterationMeter {
         match e.kind {
             Enter => self.wait_from = Some(e.cycle),
             // A wait lets go into the word after it: an iteration starts (and the one before it
-            // ends) in this cycle.
+            // ends) in this cycle. Entries and exits of the wait words alternate, so the
+            // iteration was busy until its wait began (or, from a run that began waiting, until
+            // now).
             Leave => {
-                if let Some(from) = self.wait_from.take() {
-                    self.waited += e.cycle - from;
-                }
+                let busy_until = self.wait_from.take().unwrap_or(e.cycle);
                 if let Some(start) = self.start {
-                    self.push(e.cycle - start - self.waited);
+                    self.push(busy_until - start);
                 }
                 // At next_seg (the word after seg_wait) an iteration of its own sets up the
                 // next segment (or ends the job).
                 self.changing = e.address == self.before_next_seg;
                 self.start = Some(e.cycle);
-                self.waited = 0;
             }
         }
     }
@@ -510,7 +509,7 @@ impl emu::Observer for IterationMeter {
         // The last iteration ends with the halt, whose cycle it counts.
         if machine.is_halted() {
             if let Some(start) = self.start.take() {
-                let cycles = machine.cycles() - start - self.waited;
+                let cycles = machine.cycles() - start;
                 self.push(cycles);
             }
         }
