@@ -422,8 +422,13 @@ impl Core<'_> {
             };
             block.call(&mut state, &mut hooks, call.events)
         };
+        // Nothing ran only when the entry is not a block of the function, or when the budget
+        // does not hold the path from it to the next check (the code left at the entry).
         debug_assert!(
-            state.done <= budget && (state.done >= 1 || crate::jit::not_entered(outcome)),
+            state.done <= budget
+                && (state.done >= 1
+                    || crate::jit::not_entered(outcome)
+                    || (crate::jit::left(outcome) && crate::jit::address(outcome) == call.entry)),
             "the compiled block's budget"
         );
         if let Some((ram, q)) = self.alu.words_mut_32() {
@@ -884,52 +889,59 @@ impl Machine {
                             .map_or(core::ptr::null(), crate::jit::Jit::entries);
                         let (outcome, done) =
                             core.run_compiled(&block, functions, limit - cycle, &mut call);
-                        if crate::jit::not_entered(outcome) || done == 0 {
+                        if crate::jit::not_entered(outcome) {
                             // Not a block of the function (nothing ran): it stays interpreted.
                             if let Some(j) = jit.as_deref_mut() {
                                 j.forget(a);
                             }
                             continue 'dispatch;
                         }
-                        if period != 0 {
-                            tick_cycle = cycle + call.tick;
-                            end = limit.min(tick_cycle.saturating_add(1));
-                        }
-                        inside = call.inside;
-                        idle_loops = 0;
-                        if let Some(j) = jit.as_deref_mut() {
-                            j.cycles += done;
-                        }
-                        // A batching host should not pause; when it does, the stretch ends
-                        // after the call's last edge.
-                        batch_paused = !batched.is_empty()
-                            && deliver_batched(&mut marks.events, &mut batched, observer, host)
-                                == Flow::Pause;
-                        if crate::jit::left(outcome) {
-                            // The code ran up to a word whose next address it knows, and that
-                            // word's Am2910 action; a strobe there is the loop's to clock and
-                            // hand over.
-                            if crate::jit::strobed(outcome) {
-                                strobe = Some(core.strobe(cycle + done - 1));
+                        // The budget holds the block but not the function's longest path from
+                        // it to its next check (`jit::Emitter::checks`; the run's last cycles):
+                        // nothing ran, and the block runs here.
+                        let compiled_ran = done != 0;
+                        if compiled_ran {
+                            if period != 0 {
+                                tick_cycle = cycle + call.tick;
+                                end = limit.min(tick_cycle.saturating_add(1));
                             }
-                            cycle += done;
-                            pc = crate::jit::address(outcome);
-                            core.upc = (pc + 1) & ADDRESS_MASK;
-                            if let Some(event) = strobe.take() {
-                                if deliver(&mut marks.events, observer, host, &event) == Flow::Pause
-                                {
-                                    batch_paused = true;
+                            inside = call.inside;
+                            idle_loops = 0;
+                            if let Some(j) = jit.as_deref_mut() {
+                                j.cycles += done;
+                            }
+                            // A batching host should not pause; when it does, the stretch ends
+                            // after the call's last edge.
+                            batch_paused = !batched.is_empty()
+                                && deliver_batched(&mut marks.events, &mut batched, observer, host)
+                                    == Flow::Pause;
+                            if crate::jit::left(outcome) {
+                                // The code ran up to a word whose next address it knows, and that
+                                // word's Am2910 action; a strobe there is the loop's to clock and
+                                // hand over.
+                                if crate::jit::strobed(outcome) {
+                                    strobe = Some(core.strobe(cycle + done - 1));
                                 }
+                                cycle += done;
+                                pc = crate::jit::address(outcome);
+                                core.upc = (pc + 1) & ADDRESS_MASK;
+                                if let Some(event) = strobe.take() {
+                                    if deliver(&mut marks.events, observer, host, &event)
+                                        == Flow::Pause
+                                    {
+                                        batch_paused = true;
+                                    }
+                                }
+                                if batch_paused {
+                                    exit = FastExit::Paused;
+                                    stopped = true;
+                                    break;
+                                }
+                                continue 'dispatch;
                             }
-                            if batch_paused {
-                                exit = FastExit::Paused;
-                                stopped = true;
-                                break;
-                            }
-                            continue 'dispatch;
+                            cycle += done - 1;
+                            ended = Some((crate::jit::address(outcome), crate::jit::pass(outcome)));
                         }
-                        cycle += done - 1;
-                        ended = Some((crate::jit::address(outcome), crate::jit::pass(outcome)));
                     }
                     let (last, address, pass, fault) = if let Some((address, pass)) = ended {
                         // No table fault inside a block (see `block`).

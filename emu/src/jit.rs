@@ -955,11 +955,23 @@ impl Facts {
     }
 }
 
-/// A block of the function: where transfers to it check the budget, and its words.
+/// A block of the function: where an entry into it checks the budget, where the function's
+/// other blocks go on into it, and its words.
 #[derive(Clone, Copy)]
 struct Site {
+    /// The entry (from the call's start and from the returns): the budget must hold the
+    /// longest path from here to the next check ([`Emitter::checks`]); where a word of the
+    /// block reads the `TICK` input or acknowledges it, the tick edges passed first.
     check: cranelift_codegen::ir::Block,
+    /// The way in from another block of the function: the check again at a block that closes
+    /// a loop (and at one that reads `TICK`), else straight into the words, whose budget the
+    /// check before them has seen to.
+    land: cranelift_codegen::ir::Block,
     body: cranelift_codegen::ir::Block,
+    /// Its words.
+    len: u64,
+    /// A word of it reads the `TICK` input or acknowledges it.
+    reads: bool,
 }
 
 /// The IR of one block and the blocks it leads to.
@@ -1014,6 +1026,10 @@ struct Emitter<'f, 'p> {
     after_mark: Vec<bool>,
     /// Words emitted so far.
     emitted: usize,
+    /// The address of the block being emitted.
+    current: u16,
+    /// The function's transfers from block to block: (from, to, words of `from` run before).
+    edges: Vec<(u16, u16, u64)>,
 }
 
 /// Memory the code reads and writes, in regions that never share a byte, so that Cranelift's
@@ -1170,6 +1186,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
             tail_sig,
             after_mark: after_marks(program),
             emitted: 0,
+            current: 0,
+            edges: Vec::new(),
         }
     }
 
@@ -1247,6 +1265,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.block(address, &words);
         }
         self.dispatch();
+        self.checks();
         self.enter(start);
         let mut switch = cranelift_frontend::Switch::new();
         let mut sites: Vec<(u16, Site)> = self.sites.iter().map(|(&a, &s)| (a, s)).collect();
@@ -1299,13 +1318,134 @@ impl<'f, 'p> Emitter<'f, 'p> {
     }
 
     /// The site of the block at `address` (its words `words`), queued for emission when new.
+    /// The blocks' checks and landings ([`Site`]), once every block is emitted. A block that
+    /// closes a loop of the function's transfers (the target of a back edge of a depth-first
+    /// search from every block) checks again on every way in, as does one that reads `TICK`:
+    /// every loop passes a check. A check asks the budget for the most cycles from there, through
+    /// the blocks entered without a check, up to the next check or the function's end; when it
+    /// does not hold them, the fast loop runs the block (the run's last cycles).
+    fn checks(&mut self) {
+        let reads: std::collections::HashSet<u16> = self
+            .sites
+            .iter()
+            .filter(|(_, site)| site.reads)
+            .map(|(&a, _)| a)
+            .collect();
+        let mut out: std::collections::HashMap<u16, Vec<(u16, u64)>> =
+            std::collections::HashMap::new();
+        for &(from, to, k) in &self.edges {
+            out.entry(from).or_default().push((to, k));
+        }
+        let mut addresses: Vec<u16> = self.sites.keys().copied().collect();
+        addresses.sort_unstable();
+        // Back edges: a depth-first search with the blocks on its path marked.
+        let mut checked = reads;
+        let mut state: std::collections::HashMap<u16, u8> = std::collections::HashMap::new();
+        for &root in &addresses {
+            if state.contains_key(&root) {
+                continue;
+            }
+            state.insert(root, 1);
+            let mut stack = vec![(root, 0usize)];
+            while let Some(&mut (a, ref mut i)) = stack.last_mut() {
+                let next = out.get(&a).and_then(|e| e.get(*i)).map(|&(t, _)| t);
+                *i += 1;
+                match next {
+                    Some(t) if checked.contains(&t) => {}
+                    Some(t) => match state.get(&t) {
+                        None => {
+                            state.insert(t, 1);
+                            stack.push((t, 0));
+                        }
+                        Some(1) => {
+                            checked.insert(t);
+                        }
+                        Some(_) => {}
+                    },
+                    None => {
+                        state.insert(a, 2);
+                        stack.pop();
+                    }
+                }
+            }
+        }
+        // The cycles each check asks for: the transfers into unchecked blocks make no loop.
+        let mut need: std::collections::HashMap<u16, u64> = std::collections::HashMap::new();
+        for &root in &addresses {
+            let mut stack = vec![(root, false)];
+            while let Some((a, expanded)) = stack.pop() {
+                if need.contains_key(&a) {
+                    continue;
+                }
+                let edges = out.get(&a).map_or(&[][..], Vec::as_slice);
+                let open = |t: &u16| !checked.contains(t);
+                if !expanded {
+                    stack.push((a, true));
+                    for (t, _) in edges.iter().filter(|(t, _)| open(t)) {
+                        if !need.contains_key(t) {
+                            stack.push((*t, false));
+                        }
+                    }
+                    continue;
+                }
+                let own = self.sites[&a].len;
+                let most = edges.iter().fold(own, |m, &(t, k)| {
+                    m.max(k + if open(&t) { need[&t] } else { 0 })
+                });
+                need.insert(a, most);
+            }
+        }
+        for &a in &addresses {
+            let site = self.sites[&a];
+            self.b.switch_to_block(site.check);
+            let len = site.len as i64;
+            if site.reads {
+                // The tick edges passed by now. Only the blocks that read the `TICK` input (or
+                // acknowledge it) and the exit need them: the others leave them to the next one.
+                let on = self.b.create_block();
+                self.ticks(on);
+                self.b.switch_to_block(on);
+            }
+            let base = self.b.use_var(self.base);
+            let left = self.b.ins().isub(self.budget, base);
+            let mut whole =
+                self.b
+                    .ins()
+                    .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, need[&a] as i64);
+            if site.reads {
+                // Its last word's edge comes at the tick edge at the latest.
+                let tick = self.field(types::I64, offset_of!(State, tick));
+                let before = self.b.ins().isub(tick, base);
+                let before =
+                    self.b
+                        .ins()
+                        .icmp_imm_s(IntCC::SignedGreaterThanOrEqual, before, len - 1);
+                whole = self.b.ins().band(whole, before);
+            }
+            let code = self.c32(u32::from(a));
+            self.b
+                .ins()
+                .brif(whole, site.body, &[], self.out, &[BlockArg::Value(code)]);
+            self.b.switch_to_block(site.land);
+            let to = if checked.contains(&a) {
+                site.check
+            } else {
+                site.body
+            };
+            self.b.ins().jump(to, &[]);
+        }
+    }
+
     fn site(&mut self, address: u16, words: Vec<Op>) -> Site {
         if let Some(&site) = self.sites.get(&address) {
             return site;
         }
         let site = Site {
             check: self.b.create_block(),
+            land: self.b.create_block(),
             body: self.b.create_block(),
+            len: words.len() as u64,
+            reads: words.iter().any(reads_tick),
         };
         self.emitted += words.len();
         self.sites.insert(address, site);
@@ -1351,42 +1491,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
         self.set_field(idle, offset_of!(State, idle));
     }
 
-    /// One block of the function: its check (the budget must hold it; where a word of it reads
-    /// the `TICK` input or acknowledges it, the tick edges passed first, and the next one may
-    /// come only after its last word), the mark events of entering it, its words.
+    /// One block of the function: the mark events of entering it, its words (its check and its
+    /// landing come with the others' at the end, [`Self::checks`]).
     fn block(&mut self, address: u16, words: &[Op]) {
         let site = self.sites[&address];
-        let len = words.len() as i64;
-        self.b.switch_to_block(site.check);
-        let reads = words.iter().any(reads_tick);
-        if reads {
-            // The tick edges passed by now. Only the blocks that read the `TICK` input (or
-            // acknowledge it) and the exit need them: the others leave them to the next one.
-            let on = self.b.create_block();
-            self.ticks(on);
-            self.b.switch_to_block(on);
-        }
-        let base = self.b.use_var(self.base);
-        let left = self.b.ins().isub(self.budget, base);
-        let mut whole = self
-            .b
-            .ins()
-            .icmp_imm_u(IntCC::UnsignedGreaterThanOrEqual, left, len);
-        if reads {
-            // Its last word's edge comes at the tick edge at the latest.
-            let tick = self.field(types::I64, offset_of!(State, tick));
-            let before = self.b.ins().isub(tick, base);
-            let before = self
-                .b
-                .ins()
-                .icmp_imm_s(IntCC::SignedGreaterThanOrEqual, before, len - 1);
-            whole = self.b.ins().band(whole, before);
-        }
-        let code = self.c32(u32::from(address));
-        self.b
-            .ins()
-            .brif(whole, site.body, &[], self.out, &[BlockArg::Value(code)]);
-
+        self.current = address;
         self.b.switch_to_block(site.body);
         let marked = words[0].touches & touch::MARK != 0;
         if marked || self.after_mark[usize::from(address) & (MICROSTORE_WORDS - 1)] {
@@ -1548,7 +1657,8 @@ impl<'f, 'p> Emitter<'f, 'p> {
         match inner {
             Some(words) => {
                 let site = self.site(next, words);
-                self.b.ins().jump(site.check, &[]);
+                self.edges.push((self.current, next, k));
+                self.b.ins().jump(site.land, &[]);
             }
             None => {
                 let next = self.c32(u32::from(next));
