@@ -857,19 +857,28 @@ fn new_module() -> Option<JITModule> {
     )))
 }
 
-/// The table pipeline as far as the compiler knows it.
+/// The table pipeline and the status register as far as the compiler knows them. Both live in
+/// `State` (the variables they would be are parameters of every block): the code holds the
+/// status within a block, loads it where the block first reads it, and stores the busy clocks
+/// and a status it changed where the block ends (`Emitter::flush`).
 #[derive(Clone, Copy)]
 struct PipeKnown {
     /// `table_busy`, when known.
     busy: Option<u32>,
     /// The stage holds a lookup (its table is not 0).
     lookup: bool,
+    /// The packed status register in the block so far.
+    sr: Option<Value>,
+    /// The block has changed it.
+    sr_changed: bool,
 }
 
 impl PipeKnown {
     const UNKNOWN: PipeKnown = PipeKnown {
         busy: None,
         lookup: false,
+        sr: None,
+        sr_changed: false,
     };
 }
 
@@ -983,18 +992,17 @@ struct Emitter<'f, 'p> {
     loaded: Option<Loaded>,
     budget: Value,
     turn: u32,
-    sr: Variable,
     data: Variable,
     /// The single stage's low half (`Stage::bits` below `WORD_SHIFT`: its index and table).
     sole: Variable,
     /// Its word (`Stage::bits` from `WORD_SHIFT`).
     sole_word: Variable,
-    busy: Variable,
-    live: Variable,
     /// Cycles executed before the current block. (The Am2910's register and stack pointer,
-    /// the next tick edge, an idle word's count and the marked word last run stay in `State`,
-    /// loaded and stored where a word uses them: they change a few times an iteration, and as
-    /// variables they would be parameters of every block.)
+    /// the next tick edge, an idle word's count, the marked word last run and the live
+    /// condition bits stay in `State`, loaded and stored where a word uses them: they change a
+    /// few times an iteration, and as variables they would be parameters of every block. The
+    /// table's busy clocks and the status register stay there too, held within a block:
+    /// [`PipeKnown`].)
     base: Variable,
     pipe: PipeKnown,
     exit: cranelift_codegen::ir::Block,
@@ -1124,12 +1132,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
         b.switch_to_block(entry);
         b.seal_block(entry);
         let st = b.block_params(entry)[0];
-        let sr = b.declare_var(types::I32);
         let data = b.declare_var(types::I32);
         let sole = b.declare_var(types::I32);
         let sole_word = b.declare_var(types::I32);
-        let busy = b.declare_var(types::I32);
-        let live = b.declare_var(types::I32);
         let base = b.declare_var(types::I64);
         let exit = b.create_block();
         let out = b.create_block();
@@ -1164,12 +1169,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
             loaded: None,
             budget,
             turn,
-            sr,
             data,
             sole,
             sole_word,
-            busy,
-            live,
             base,
             pipe: PipeKnown::UNKNOWN,
             exit,
@@ -1217,16 +1219,13 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The 32-bit scalars of `State` held in variables for the call, with their offsets: loaded
     /// at the entry, stored at the exit.
-    fn scalars(&self) -> [(Variable, usize); 6] {
+    fn scalars(&self) -> [(Variable, usize); 3] {
         // `State::sole` as its two halves (little-endian: the low one first).
         const _: () = assert!(Stage::WORD_SHIFT == 32 && cfg!(target_endian = "little"));
         [
             (self.sole, offset_of!(State, sole)),
             (self.sole_word, offset_of!(State, sole) + 4),
-            (self.sr, offset_of!(State, sr)),
             (self.data, offset_of!(State, data)),
-            (self.busy, offset_of!(State, busy)),
-            (self.live, offset_of!(State, live)),
         ]
     }
 
@@ -1264,6 +1263,9 @@ impl<'f, 'p> Emitter<'f, 'p> {
         while let Some((address, words)) = self.queue.pop() {
             self.block(address, &words);
         }
+        // Past the blocks: the pipeline and the registers as the code finds them in `State`
+        // (`flush`).
+        self.pipe = PipeKnown::UNKNOWN;
         self.dispatch();
         self.checks();
         self.enter(start);
@@ -1472,7 +1474,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// A tick edge's effects: the `TICK` input sets, an idle word's count restarts, the next
     /// edge moves on by the period.
     fn tick_edge(&mut self) {
-        let live = self.b.use_var(self.live);
+        let live = self.field(types::I32, offset_of!(State, live));
         let live = self
             .b
             .ins()
@@ -1486,7 +1488,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
         );
         let tick = self.b.ins().iadd(tick, period);
         let idle = self.c32(0);
-        self.b.def_var(self.live, live);
+        self.set_field(live, offset_of!(State, live));
         self.set_field(tick, offset_of!(State, tick));
         self.set_field(idle, offset_of!(State, idle));
     }
@@ -1497,11 +1499,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let site = self.sites[&address];
         self.current = address;
         self.b.switch_to_block(site.body);
+        self.pipe = PipeKnown::UNKNOWN;
         let marked = words[0].touches & touch::MARK != 0;
         if marked || self.after_mark[usize::from(address) & (MICROSTORE_WORDS - 1)] {
             self.marks(address, marked);
         }
-        self.pipe = PipeKnown::UNKNOWN;
         let idle = words.len() == 1 && words[0].touches & extra::IDLE != 0;
         self.idle_word = idle.then_some(address);
         self.path(words, 0);
@@ -1615,8 +1617,40 @@ impl<'f, 'p> Emitter<'f, 'p> {
         );
     }
 
+    /// `State::busy` as the compiler knows it and the status if the block changed it
+    /// ([`PipeKnown`]), where the code leaves a block.
+    fn flush(&mut self) {
+        if let Some(n) = self.pipe.busy {
+            let v = self.c32(n);
+            self.set_field(v, offset_of!(State, busy));
+        }
+        if self.pipe.sr_changed {
+            let v = self.pipe.sr.expect("a changed status's value");
+            self.set_field(v, offset_of!(State, sr));
+        }
+    }
+
+    /// The packed status register at this point of the block.
+    fn sr(&mut self) -> Value {
+        match self.pipe.sr {
+            Some(v) => v,
+            None => {
+                let v = self.field(types::I32, offset_of!(State, sr));
+                self.pipe.sr = Some(v);
+                v
+            }
+        }
+    }
+
+    /// The status register holds `v` from this point of the block on.
+    fn set_sr(&mut self, v: Value) {
+        self.pipe.sr = Some(v);
+        self.pipe.sr_changed = true;
+    }
+
     /// Leaves the function with `outcome` after `k` more words of the current block.
     fn leave(&mut self, outcome: u64, k: u64) {
+        self.flush();
         let base = self.b.use_var(self.base);
         let done = self.b.ins().iadd_imm_s(base, k as i64);
         let code = self.b.ins().iconst(types::I64, outcome as i64);
@@ -1658,6 +1692,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             Some(words) => {
                 let site = self.site(next, words);
                 self.edges.push((self.current, next, k));
+                self.flush();
                 self.b.ins().jump(site.land, &[]);
             }
             None => {
@@ -1701,7 +1736,10 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let other = self.b.create_block();
         self.b.ins().brif(cond, here, &[], other, &[]);
         self.enter(here);
+        // What the side path learns of the registers does not hold on the main one.
+        let saved = self.pipe;
         then(self);
+        self.pipe = saved;
         self.enter(other);
     }
 
@@ -1742,13 +1780,13 @@ impl<'f, 'p> Emitter<'f, 'p> {
             .b
             .ins()
             .band_imm_s(answer, i64::from(crate::fast::ANGLE_BITS));
-        let live = self.b.use_var(self.live);
+        let live = self.field(types::I32, offset_of!(State, live));
         let live = self
             .b
             .ins()
             .band_imm_s(live, i64::from(!crate::fast::ANGLE_BITS));
         let live = self.b.ins().bor(live, angles);
-        self.b.def_var(self.live, live);
+        self.set_field(live, offset_of!(State, live));
         self.b.ins().ushr_imm_s(answer, i64::from(FULL_SHIFT))
     }
 
@@ -1756,7 +1794,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     fn path(&mut self, words: &[Op], k0: u64) {
         let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
         for (i, op) in body.iter().enumerate() {
-            let sr = self.b.use_var(self.sr);
+            let sr = self.sr();
             if op.touches & extra::GUARD != 0 {
                 let Exit::Choice(cases) = op.exit else {
                     unreachable!("a guard has a choice")
@@ -1815,7 +1853,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             }
         }
         let k = k0 + words.len() as u64;
-        let sr = self.b.use_var(self.sr);
+        let sr = self.sr();
         let strobe = last.stb == isa::microword::Strobe::STEP;
         match last.exit {
             Exit::Static(next) => {
@@ -2034,6 +2072,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     let done = self.b.ins().iadd_imm_s(base, k as i64);
                     self.b.def_var(self.base, done);
                     let dispatch = self.returns();
+                    self.flush();
                     self.b.ins().jump(dispatch, &[BlockArg::Value(next)]);
                 } else {
                     let saved = self.pipe;
@@ -2093,6 +2132,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// Goes on at the run-time address `next`, `k` words into the block, in the function that
     /// holds its block ([`Self::chains`]).
     fn chain_to(&mut self, next: Value, k: u64) {
+        self.flush();
         let base = self.b.use_var(self.base);
         let done = self.b.ins().iadd_imm_s(base, k as i64);
         self.b.def_var(self.base, done);
@@ -2141,6 +2181,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// Leaves the function for a next address computed at run time, `k` words after the header.
     fn leave_to(&mut self, next: Value, k: u64, flags: u64) {
+        self.flush();
         let next = self.b.ins().uextend(types::I64, next);
         let next = self.b.ins().ishl_imm_s(next, 16);
         let code = self.b.ins().bor_imm_u(next, flags as i64);
@@ -2154,6 +2195,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// Back to the fast loop before the Am2910's edge of the last word (`k` words done), which
     /// the loop runs (the condition goes back with the word's address).
     fn end(&mut self, last: &Op, pass: Value, k: u64) {
+        self.flush();
         let pass = self.b.ins().uextend(types::I64, pass);
         let pass = self.b.ins().ishl_imm_s(pass, 8);
         let code = self
@@ -2183,7 +2225,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 self.b.ins().icmp_imm_s(IntCC::NotEqual, bit, 0)
             }
             _ => {
-                let live = self.b.use_var(self.live);
+                let live = self.field(types::I32, offset_of!(State, live));
                 let bits = self.b.ins().ushr_imm_s(live, i64::from(op.cc as u16));
                 let bit = self.b.ins().band_imm_s(bits, 1);
                 self.b
@@ -2350,7 +2392,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let cv = self.b.ins().bor(c, v);
             let nz = self.b.ins().bor(n, z);
             let packed = self.b.ins().bor(cv, nz);
-            self.b.def_var(self.sr, packed);
+            self.set_sr(packed);
             // A condition on this status reads the flags themselves (the packed status is then
             // only for the ways out and the blocks after, where the optimizer leaves it).
             self.loaded = Some(Loaded {
@@ -2373,12 +2415,12 @@ impl<'f, 'p> Emitter<'f, 'p> {
             self.step_former(op, &alu, sr);
         }
         if op.touches & touch::BOARD != 0 && op.ydst == YDest::TACK {
-            let live = self.b.use_var(self.live);
+            let live = self.field(types::I32, offset_of!(State, live));
             let cleared = self
                 .b
                 .ins()
                 .band_imm_s(live, i64::from(!crate::fast::TICK_BIT));
-            self.b.def_var(self.live, cleared);
+            self.set_field(cleared, offset_of!(State, live));
         }
         if op.touches & (extra::REG_LOAD | extra::REG_DEC) != 0 {
             let r = if op.touches & extra::REG_LOAD != 0 {
@@ -2788,24 +2830,18 @@ impl<'f, 'p> Emitter<'f, 'p> {
                 .bor_imm_s(address, i64::from(op.tab & 15) << Stage::TAB_SHIFT);
             self.b.def_var(self.sole, low);
             self.b.def_var(self.sole_word, word);
-            let busy = self.c32(1);
-            self.b.def_var(self.busy, busy);
-            self.pipe = PipeKnown {
-                busy: Some(1),
-                lookup: true,
-            };
+            self.pipe.busy = Some(1);
+            self.pipe.lookup = true;
         } else {
             match self.pipe.busy {
                 Some(0) => {}
                 Some(n) => {
                     self.load_data(self.pipe.lookup);
-                    let busy = self.c32(n - 1);
-                    self.b.def_var(self.busy, busy);
                     self.pipe.busy = Some(n - 1);
                 }
                 None => {
                     // Busy or not, as the call found the pipeline.
-                    let busy = self.b.use_var(self.busy);
+                    let busy = self.field(types::I32, offset_of!(State, busy));
                     let is_busy = self.b.ins().icmp_imm_s(IntCC::NotEqual, busy, 0);
                     let sole = self.b.use_var(self.sole);
                     let tab = self.b.ins().ushr_imm_s(sole, i64::from(Stage::TAB_SHIFT));
@@ -2816,15 +2852,11 @@ impl<'f, 'p> Emitter<'f, 'p> {
                     let data = self.b.use_var(self.data);
                     let data = self.b.ins().select(load, word, data);
                     self.b.def_var(self.data, data);
-                    let zero = self.c32(0);
-                    self.b.def_var(self.busy, zero);
                     // The pipeline is busy for at most one clock at a block's entry (a lookup
                     // keeps it busy for one, and the fast loop calls only with at most one):
                     // settled now.
-                    self.pipe = PipeKnown {
-                        busy: Some(0),
-                        lookup: false,
-                    };
+                    self.pipe.busy = Some(0);
+                    self.pipe.lookup = false;
                 }
             }
         }
