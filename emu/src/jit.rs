@@ -882,6 +882,11 @@ impl PipeKnown {
     };
 }
 
+/// The status register before a word's edge, as the block held it at the word's start: loaded
+/// from `State` only where a word reads it ([`Emitter::sr_of`]).
+#[derive(Clone, Copy)]
+struct SrBefore(Option<Value>);
+
 /// The most distinct words one function holds: every block the entry's leads to, each once,
 /// as far as the compiler can follow them (the whole tracking loop of a microprogram, from one
 /// timer tick through its strobe and its return to the next).
@@ -1642,6 +1647,22 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
     }
 
+    /// The status before the current word's edge, to be read where the word reads it.
+    fn sr_before(&self) -> SrBefore {
+        SrBefore(self.pipe.sr)
+    }
+
+    /// The value of `sr`: held, or loaded now. A block stores its status only where it ends, so
+    /// `State` still holds the block's first status when the block held none at the word's
+    /// start (even after the word's own status load).
+    fn sr_of(&mut self, sr: SrBefore) -> Value {
+        match sr.0 {
+            Some(v) => v,
+            None if !self.pipe.sr_changed => self.sr(),
+            None => self.field(types::I32, offset_of!(State, sr)),
+        }
+    }
+
     /// The status register holds `v` from this point of the block on.
     fn set_sr(&mut self, v: Value) {
         self.pipe.sr = Some(v);
@@ -1794,7 +1815,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     fn path(&mut self, words: &[Op], k0: u64) {
         let (last, body) = words.split_last().unwrap_or_else(|| unreachable!());
         for (i, op) in body.iter().enumerate() {
-            let sr = self.sr();
+            let sr = self.sr_before();
             if op.touches & extra::GUARD != 0 {
                 let Exit::Choice(cases) = op.exit else {
                     unreachable!("a guard has a choice")
@@ -1853,7 +1874,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             }
         }
         let k = k0 + words.len() as u64;
-        let sr = self.sr();
+        let sr = self.sr_before();
         let strobe = last.stb == isa::microword::Strobe::STEP;
         match last.exit {
             Exit::Static(next) => {
@@ -2211,15 +2232,16 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The condition (0 or 1, i8) of a word from the status register `sr` before its edge and
     /// the live bits.
-    fn pass(&mut self, op: &Op, sr: Value) -> Value {
+    fn pass(&mut self, op: &Op, sr: SrBefore) -> Value {
         match op.cond_mode {
             COND_ALWAYS => self.b.ins().iconst(types::I8, 1),
-            COND_STATUS if self.loaded.is_some_and(|l| l.packed == sr) => {
+            COND_STATUS if self.loaded.is_some_and(|l| Some(l.packed) == sr.0) => {
                 let flags = self.loaded.unwrap_or_else(|| unreachable!());
                 self.status_condition(op.cond_table, flags)
             }
             COND_STATUS => {
                 let table = self.c32(u32::from(op.cond_table));
+                let sr = self.sr_of(sr);
                 let bits = self.b.ins().ushr(table, sr);
                 let bit = self.b.ins().band_imm_s(bits, 1);
                 self.b.ins().icmp_imm_s(IntCC::NotEqual, bit, 0)
@@ -2322,7 +2344,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     }
 
     /// A word's `Exit::Choice` case for the state before its edge (`Core::guard_case`).
-    fn case(&mut self, op: &Op, sr: Value) -> Value {
+    fn case(&mut self, op: &Op, sr: SrBefore) -> Value {
         let Exit::Choice(cases) = op.exit else {
             unreachable!("a choice")
         };
@@ -2376,7 +2398,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
     /// `Core::datapath` for one word: D, the Am2901, the status load, the table unit, the
     /// scratchpad write, the step former, TACK and the static register action. `sr` is the
     /// status register before the edge.
-    fn datapath(&mut self, op: &Op, sr: Value) {
+    fn datapath(&mut self, op: &Op, sr: SrBefore) {
         let d = self.d_bus(op);
         let alu = self.am2901(op, d, sr);
         if op.touches & touch::STATUS != 0 {
@@ -2464,7 +2486,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// The Am2901 word, 32 bits: `FastAlu::evaluate_in` and `clock_in` with the control a
     /// constant, and `kernel`'s shift linkage (`step::shift_inputs`).
-    fn am2901(&mut self, op: &Op, d: Value, sr: Value) -> AluValues {
+    fn am2901(&mut self, op: &Op, d: Value, sr: SrBefore) -> AluValues {
         let ctl = op.ctl;
         let zero = self.c32(0);
         // Where R and S come from: `Source::select` on one-hot words, as `SOURCE_MASKS` does.
@@ -2514,8 +2536,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
             let f = self.f_only(op, &row, r, s, sr);
             let f = self.kv(f);
             let y = if ctl.dst.y_is_ram_a() { a } else { f };
-            let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
-            self.edge(op, f, q, zero, carry);
+            self.edge(op, f, q, zero, sr);
             return AluValues {
                 y,
                 c: zero,
@@ -2526,11 +2547,12 @@ impl<'f, 'p> Emitter<'f, 'p> {
         }
         // The status carry (the CY linkage reads it), and Cn: `StatusRegister::carry_in` by it
         // (`Op::cn_table`).
-        let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
         let cn = match op.cn_table & 3 {
             0 => K::C(0),
             3 => K::C(1),
             _ => {
+                let sr = self.sr_of(sr);
+                let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
                 let table = self.c32(u32::from(op.cn_table));
                 let cn = self.b.ins().ushr(table, carry);
                 K::V(self.b.ins().band_imm_s(cn, 1))
@@ -2608,19 +2630,20 @@ impl<'f, 'p> Emitter<'f, 'p> {
         let z = self.b.ins().uextend(types::I32, z);
         let y = if ctl.dst.y_is_ram_a() { a } else { f };
         let sign = self.b.ins().bxor(n, v);
-        self.edge(op, f, q, sign, carry);
+        self.edge(op, f, q, sign, sr);
         AluValues { y, c, v, n, z }
     }
 
     /// F of a word whose flags nobody reads, from its R and S: the function's sum and logic
     /// parts (`function_row`), with the carry in by the status carry in `sr`.
-    fn f_only(&mut self, op: &Op, row: &isa::am2901::FunctionRow, r: K, s: K, sr: Value) -> K {
+    fn f_only(&mut self, op: &Op, row: &isa::am2901::FunctionRow, r: K, s: K, sr: SrBefore) -> K {
         let mut f = K::C(0);
         if row.take_sum != 0 {
             let cn = match op.cn_table & 3 {
                 0 => K::C(0),
                 3 => K::C(1),
                 _ => {
+                    let sr = self.sr_of(sr);
                     let carry = self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C));
                     let table = self.c32(u32::from(op.cn_table));
                     let cn = self.b.ins().ushr(table, carry);
@@ -2705,14 +2728,22 @@ impl<'f, 'p> Emitter<'f, 'p> {
     }
 
     /// The Am2901's clock edge for a word: RAM and Q load F, or F and Q shifted with the
-    /// linkage's inputs (`sign` = N xor V, `carry` the status carry, both 0 or 1).
-    fn edge(&mut self, op: &Op, f: Value, q: Value, sign: Value, carry: Value) {
+    /// linkage's inputs (`sign` = N xor V, 0 or 1; the status carry from `sr` where the linkage
+    /// reads it).
+    fn edge(&mut self, op: &Op, f: Value, q: Value, sign: Value, sr: SrBefore) {
         let ctl = op.ctl;
         let zero = self.c32(0);
         let dst = ctl.dst;
         let down = matches!(dst, Destination::RAMQD | Destination::RAMD);
         let shifts = down || matches!(dst, Destination::RAMQU | Destination::RAMU);
         let (ram_in, q_in) = if shifts {
+            let (r, qs) = isa::machine::linkage_sources(op.shift, down);
+            let carry = if r == ShiftSource::Carry || qs == ShiftSource::Carry {
+                let sr = self.sr_of(sr);
+                self.b.ins().band_imm_s(sr, i64::from(crate::exec::SR_C))
+            } else {
+                zero
+            };
             self.linkage(op.shift, down, f, q, sign, carry)
         } else {
             (zero, zero)
@@ -2931,7 +2962,7 @@ impl<'f, 'p> Emitter<'f, 'p> {
 
     /// `StepFormer::clock` from the word's tables (`Core::rare`): the error latch by this
     /// cycle's N and Z, the lever latch by N and the condition on the status before the edge.
-    fn step_former(&mut self, op: &Op, alu: &AluValues, sr: Value) {
+    fn step_former(&mut self, op: &Op, alu: &AluValues, sr: SrBefore) {
         let j = i32::from(op.step_joint);
         if op.step_err.iter().any(|&e| e != STEP_KEEP) {
             let p = self.pointer(offset_of!(State, err));
