@@ -99,9 +99,9 @@ struct Hooks<'a, 'm> {
 }
 
 impl crate::jit::Callbacks for Hooks<'_, '_> {
-    /// `Core::strobe`, its event kept after the call's first `marks` mark events. The sums it
-    /// refreshes are the call's (`Core::run_compiled` takes them back after the call). Inlined
-    /// into the code's callback (`jit::strobe_hook`): one call a strobe.
+    /// The strobe's edge (`Core::step`), its event kept after the call's first `marks` mark
+    /// events. The sums it refreshes are the call's (`Core::run_compiled` takes them back after
+    /// the call). Inlined into the code's callback (`jit::strobe_hook`): one call a strobe.
     #[inline(always)]
     fn strobe(
         &mut self,

@@ -34,8 +34,9 @@
 //! the scratchpad, the step former's latches, the Am2910's stack and the machine's functions,
 //! loaded where a word uses them; and by value the status register, the table data register,
 //! the single pipeline stage, `table_busy`, the live bits, the Am2910's register and stack
-//! pointer, the next tick edge (the code keeps the first five and its cycle count in variables,
-//! the others in `State`). It executes the words one by one as `Core::datapath` does, its guards as
+//! pointer, the next tick edge (the code keeps the data register, the stage and its cycle count
+//! in variables; the status and `table_busy` within a block, `PipeKnown`; the others in
+//! `State`). It executes the words one by one as `Core::datapath` does, its guards as
 //! the loop does (the case from the status before the guard's edge and the register, the
 //! register action after the datapath). Faults, host calls other than the strobes, and traces
 //! stay in Rust.
