@@ -156,6 +156,11 @@ pub struct ProfileReport {
     pub iterations_per_increment: u64,
     /// The jobs.
     pub jobs: Vec<JobResult>,
+    /// Threads the jobs ran on ([`run_jobs`]).
+    pub threads: usize,
+    /// Wall time of running all the jobs on those threads, seconds (the main job's
+    /// throughput; each job's own rate is [`JobResult::emulated_hz`]).
+    pub wall_seconds: f64,
 }
 
 /// Runs the jobs for one profile, on machines with these emulator options.
@@ -175,7 +180,9 @@ pub fn run_suite(
     let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
+    let started = std::time::Instant::now();
     let results = run_jobs(&program, model, jobs, options)?;
+    let wall_seconds = started.elapsed().as_secs_f64();
     let p = &model.profile;
     let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
         .round()
@@ -191,6 +198,8 @@ pub fn run_suite(
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
         jobs: results,
+        threads: job_threads(jobs.len()),
+        wall_seconds,
     })
 }
 
@@ -203,9 +212,7 @@ pub fn run_jobs(
     jobs: &[Job],
     options: emu::Options,
 ) -> Result<Vec<JobResult>, HarnessError> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, jobs.len().max(1));
+    let threads = job_threads(jobs.len());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let mut slots: Vec<Option<Result<JobResult, HarnessError>>> = Vec::new();
     slots.resize_with(jobs.len(), || None);
@@ -227,6 +234,13 @@ pub fn run_jobs(
         .into_iter()
         .map(|r| r.expect("every job ran"))
         .collect()
+}
+
+/// The threads [`run_jobs`] runs this many jobs on: one a core, at most one a job.
+pub fn job_threads(jobs: usize) -> usize {
+    std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, jobs.max(1))
 }
 
 /// The summary lines of a profile.
@@ -256,7 +270,8 @@ pub fn summary(r: &ProfileReport) -> String {
          segment changes (a period of their own, at rest) {} cycles measured over {} changes, {} static; \
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine, \
-         {:.0}% of the cycles as native code; {:.2} of its {:.2} s compiling)",
+         {:.0}% of the cycles as native code; {:.2} of its {:.2} s compiling); \
+         the jobs with the golden model and the measurement {:.2} s on {} threads",
         r.profile,
         worst,
         r.static_iteration_cycles,
@@ -279,6 +294,8 @@ pub fn summary(r: &ProfileReport) -> String {
         native as f64 * 100.0 / cycles.max(1) as f64,
         compiling,
         secs,
+        r.wall_seconds,
+        r.threads,
     )
 }
 
