@@ -180,8 +180,9 @@ pub fn run_suite(
     let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
+    let threads = job_threads(jobs.len());
     let started = std::time::Instant::now();
-    let results = run_jobs(&program, model, jobs, options)?;
+    let results = run_jobs(&program, model, jobs, threads, options)?;
     let wall_seconds = started.elapsed().as_secs_f64();
     let p = &model.profile;
     let iterations_per_increment = (p.unit_mm / 500.0 * f64::from(p.iteration_rate_hz))
@@ -198,27 +199,27 @@ pub fn run_suite(
         increment_budget_cycles: iterations_per_increment * u64::from(p.cycles_per_iteration()),
         iterations_per_increment,
         jobs: results,
-        threads: job_threads(jobs.len()),
+        threads,
         wall_seconds,
     })
 }
 
-/// Runs the jobs on as many threads as the machine has cores (each job on its own emulated
-/// machine; the jobs share nothing but the program and the model), and returns the results in
-/// the jobs' order, or the first job's error in that order.
+/// Runs the jobs on `threads` threads, at least one ([`job_threads`]: one a core; each job on its
+/// own emulated machine, the jobs share nothing but the program and the model), and returns the
+/// results in the jobs' order, or the first job's error in that order.
 pub fn run_jobs(
     program: &Microprogram,
     model: &Interpolator,
     jobs: &[Job],
+    threads: usize,
     options: emu::Options,
 ) -> Result<Vec<JobResult>, HarnessError> {
-    let threads = job_threads(jobs.len());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let mut slots: Vec<Option<Result<JobResult, HarnessError>>> = Vec::new();
     slots.resize_with(jobs.len(), || None);
     let done = std::sync::Mutex::new(slots);
     std::thread::scope(|scope| {
-        for _ in 0..threads {
+        for _ in 0..threads.max(1) {
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -236,7 +237,7 @@ pub fn run_jobs(
         .collect()
 }
 
-/// The threads [`run_jobs`] runs this many jobs on: one a core, at most one a job.
+/// The threads [`run_suite`] runs this many jobs on: one a core, at most one a job.
 pub fn job_threads(jobs: usize) -> usize {
     std::thread::available_parallelism()
         .map_or(1, |n| n.get())
