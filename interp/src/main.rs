@@ -74,6 +74,10 @@ enum Command {
         /// Whole entries of a block before the emulator compiles it to native code.
         #[arg(long, value_name = "N", default_value_t = emu::DEFAULT_JIT_THRESHOLD)]
         jit_threshold: u32,
+        /// Threads the jobs run on (default: one a core; never more than there are jobs). One
+        /// thread gives the emulator's rate with nothing else running beside it.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+        threads: Option<u32>,
     },
     /// Write the table PROM images of a profile: one file per slot, `<slot>.bin`, each
     /// counts-per-turn little-endian i32 words (what `uemu run --table N=FILE` loads).
@@ -277,6 +281,7 @@ fn main() -> ExitCode {
             svg,
             no_jit,
             jit_threshold,
+            threads,
         } => {
             let options = emu::Options {
                 jit: !no_jit,
@@ -306,6 +311,8 @@ fn main() -> ExitCode {
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
             }
+            let threads =
+                threads.map_or_else(|| interp::suite::job_threads(jobs.len()), |n| n as usize);
             println!("{}", interp::suite::header());
             let mut reports = Vec::new();
             for name in profile {
@@ -320,7 +327,7 @@ fn main() -> ExitCode {
                         return ExitCode::FAILURE;
                     }
                 };
-                match interp::suite::run_suite(Path::new(&root), &model, &jobs, options) {
+                match interp::suite::run_suite(Path::new(&root), &model, &jobs, threads, options) {
                     Ok(report) => {
                         for r in &report.jobs {
                             println!("{}", interp::suite::row(r));

@@ -163,11 +163,13 @@ pub struct ProfileReport {
     pub wall_seconds: f64,
 }
 
-/// Runs the jobs for one profile, on machines with these emulator options.
+/// Runs the jobs for one profile on `threads` threads (at least one, at most one a job;
+/// [`job_threads`] is one a core), on machines with these emulator options.
 pub fn run_suite(
     root: &Path,
     model: &Interpolator,
     jobs: &[Job],
+    threads: usize,
     options: emu::Options,
 ) -> Result<ProfileReport, HarnessError> {
     let program = Microprogram::assemble(root, &model.profile.name)?;
@@ -180,7 +182,7 @@ pub fn run_suite(
     let static_setup_cycles = bound(static_setup_bound(&program))?;
     let static_line_iteration_cycles = bound(static_line_iteration_bound(&program))?;
     let static_arc_iteration_cycles = bound(static_arc_iteration_bound(&program))?;
-    let threads = job_threads(jobs.len());
+    let threads = threads.clamp(1, jobs.len().max(1));
     let started = std::time::Instant::now();
     let results = run_jobs(&program, model, jobs, threads, options)?;
     let wall_seconds = started.elapsed().as_secs_f64();
@@ -237,7 +239,7 @@ pub fn run_jobs(
         .collect()
 }
 
-/// The threads [`run_suite`] runs this many jobs on: one a core, at most one a job.
+/// The main job's threads for this many jobs: one a core, at most one a job.
 pub fn job_threads(jobs: usize) -> usize {
     std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -272,7 +274,7 @@ pub fn summary(r: &ProfileReport) -> String {
          worst path error {:.3} mm; {}/{} jobs match the model step for step; \
          emulated {:.1} M cycles/s with the iteration meter on ({:.1}x the 5 MHz machine, \
          {:.0}% of the cycles as native code; {:.2} of its {:.2} s compiling); \
-         the jobs with the golden model and the measurement {:.2} s on {} threads",
+         the jobs with the golden model and the measurement {:.2} s on {} thread{}",
         r.profile,
         worst,
         r.static_iteration_cycles,
@@ -297,6 +299,7 @@ pub fn summary(r: &ProfileReport) -> String {
         secs,
         r.wall_seconds,
         r.threads,
+        if r.threads == 1 { "" } else { "s" },
     )
 }
 

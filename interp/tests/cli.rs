@@ -115,3 +115,38 @@ fn no_jit_interprets_every_word_with_the_same_result() {
     assert_eq!(native(&run(&["--no-jit"])), 0);
     assert!(native(&run(&["--jit-threshold", "1"])) > 50);
 }
+
+#[test]
+fn threads_sets_the_suites_threads_and_zero_is_refused() {
+    let run = |threads: &str| {
+        Command::new(env!("CARGO_BIN_EXE_interp"))
+            .current_dir(root())
+            .args(["suite", "--profile", "precision", "--random", "2"])
+            .args(["--only", "rnd", "--threads", threads])
+            .output()
+            .unwrap()
+    };
+    // Two random jobs: one thread when asked for one, two (one a job) when asked for more.
+    for (asked, ran) in [("1", "on 1 thread"), ("8", "on 2 threads")] {
+        let out = run(asked);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{stdout}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(stdout.contains("2/2 jobs match"), "{stdout}");
+        assert!(
+            stdout.trim_end().ends_with(ran),
+            "--threads {asked}: {stdout}"
+        );
+    }
+    let out = run("0");
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("'--threads <N>'") && stderr.contains("1..=1024"),
+        "{stderr}"
+    );
+    assert!(out.stdout.is_empty());
+}
