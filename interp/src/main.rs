@@ -75,7 +75,8 @@ enum Command {
         #[arg(long, value_name = "N", default_value_t = emu::DEFAULT_JIT_THRESHOLD)]
         jit_threshold: u32,
         /// Threads the jobs run on (default: one a core; never more than there are jobs). One
-        /// thread gives the emulator's rate with nothing else running beside it.
+        /// thread gives the emulator's rate without the suite's other jobs beside it (where the
+        /// host's cores are shared, they slow it).
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
         threads: Option<u32>,
     },
