@@ -364,10 +364,11 @@ const RECENT_PROGRAMS: usize = 4;
 /// The programs compiled most recently (the last is the newest).
 static RECENT: Mutex<Vec<Arc<Shared>>> = Mutex::new(Vec::new());
 
-/// The shared code for `key`: a recent one with the same key, else a new one.
-fn shared_for(key: Vec<u8>) -> Option<Arc<Shared>> {
+/// The shared code for `key`: a recent one with the same key, else a new one; with `share`
+/// off, a new one of the machine's own that no other machine finds.
+fn shared_for(key: Vec<u8>, share: bool) -> Option<Arc<Shared>> {
     let mut recent = RECENT.lock().unwrap_or_else(PoisonError::into_inner);
-    if let Some(i) = recent.iter().position(|s| s.key == key) {
+    if let Some(i) = recent.iter().position(|s| share && s.key == key) {
         let s = recent.remove(i);
         recent.push(Arc::clone(&s));
         return Some(s);
@@ -382,6 +383,9 @@ fn shared_for(key: Vec<u8>) -> Option<Arc<Shared>> {
             enter: None,
         }),
     });
+    if !share {
+        return Some(s);
+    }
     if recent.len() >= RECENT_PROGRAMS {
         recent.remove(0);
     }
@@ -488,6 +492,9 @@ fn program_key(program: &Program<'_>, turn: u32) -> Vec<u8> {
 /// code it shares with the machines of the same program.
 pub(crate) struct Jit {
     shared: Option<Arc<Shared>>,
+    /// The code is shared with the process's other machines of the same program
+    /// ([`crate::Options::jit_share`]).
+    share: bool,
     /// Per address: the compiled block there, as far as this machine knows.
     local: Box<[Option<Compiled>]>,
     /// The same as code pointers (0: none), for compiled code that goes on in another function.
@@ -539,10 +546,11 @@ pub(crate) fn supported(mask: u32, latency: u32) -> bool {
 impl Jit {
     /// A JIT for a machine with `turn` counts per turn, compiling blocks after `threshold`
     /// whole entries; `None` where the host has no Cranelift backend.
-    pub(crate) fn new(turn: u32, threshold: u32) -> Option<Jit> {
+    pub(crate) fn new(turn: u32, threshold: u32, share: bool) -> Option<Jit> {
         cranelift_native::builder().ok()?;
         Some(Jit {
             shared: None,
+            share,
             local: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
             entries: vec![0; MICROSTORE_WORDS].into_boxed_slice(),
             hits: vec![0; MICROSTORE_WORDS].into_boxed_slice(),
@@ -637,7 +645,7 @@ impl Jit {
             None
         } else {
             if self.shared.is_none() {
-                self.shared = shared_for(program_key(program, self.turn));
+                self.shared = shared_for(program_key(program, self.turn), self.share);
             }
             let shared = self.shared.as_ref()?;
             // No machine waits for another's compile: it runs on interpreted and looks again
@@ -3096,24 +3104,27 @@ struct Loaded {
 }
 
 /// A machine's JIT, or none (off, or a configuration it does not compile). A clone of a machine
-/// gets a JIT of its own, empty: it finds the program's shared code as any machine does.
+/// gets a JIT of its own, empty: it finds the program's shared code as any machine does (or,
+/// not sharing, compiles its own).
 pub(crate) struct Slot {
     jit: Option<Box<Jit>>,
     turn: u32,
     threshold: u32,
+    share: bool,
 }
 
 impl Slot {
     /// A JIT when `on` (and the host has a backend).
-    pub(crate) fn new(on: bool, turn: u32, threshold: u32) -> Slot {
+    pub(crate) fn new(on: bool, turn: u32, threshold: u32, share: bool) -> Slot {
         Slot {
             jit: if on {
-                Jit::new(turn, threshold.max(1)).map(Box::new)
+                Jit::new(turn, threshold.max(1), share).map(Box::new)
             } else {
                 None
             },
             turn,
             threshold,
+            share,
         }
     }
 
@@ -3151,7 +3162,7 @@ impl Slot {
 
 impl Clone for Slot {
     fn clone(&self) -> Slot {
-        Slot::new(self.jit.is_some(), self.turn, self.threshold)
+        Slot::new(self.jit.is_some(), self.turn, self.threshold, self.share)
     }
 }
 

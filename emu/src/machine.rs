@@ -87,6 +87,12 @@ pub struct Options {
     /// Whole entries of a block before it is compiled ([`DEFAULT_JIT_THRESHOLD`] by default;
     /// tests set it low so that short random programs run compiled code).
     pub jit_threshold: u32,
+    /// Share compiled code with the process's other machines of the same program (on by
+    /// default): a machine picks up the functions another has compiled instead of compiling
+    /// them again, and never waits for another's compile (it interprets meanwhile). Off, the
+    /// machine compiles and keeps its own, so its compiles and calls into native code do not
+    /// depend on what machines on other threads do at the same time.
+    pub jit_share: bool,
 }
 
 /// [`Options::jit_threshold`]'s default: a block compiles after this many whole entries, into a
@@ -105,6 +111,7 @@ impl Default for Options {
             strict: false,
             jit: true,
             jit_threshold: DEFAULT_JIT_THRESHOLD,
+            jit_share: true,
         }
     }
 }
@@ -358,6 +365,7 @@ impl Machine {
             options.jit && crate::jit::supported(mask, latency),
             config.counts_per_turn,
             options.jit_threshold,
+            options.jit_share,
         );
         let mut m = Machine {
             angles: AngleUnit::new(config.counts_per_turn),

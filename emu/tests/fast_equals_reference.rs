@@ -108,6 +108,7 @@ fn options(case: &Case) -> Options {
         strict: case.strict,
         jit: case.jit,
         jit_threshold: case.jit_threshold,
+        ..Options::default()
     }
 }
 

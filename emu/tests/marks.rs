@@ -297,3 +297,36 @@ fn the_wait_fast_forwarded_equals_the_reference() {
         assert_eq!(host.steps.len(), 20);
     }
 }
+
+/// `Options::jit_share` off: a machine compiles the program's code itself even right after
+/// another machine of the same program has compiled it (with sharing on it would pick that
+/// code up and compile nothing), and runs the same.
+#[test]
+fn a_machine_that_does_not_share_compiles_its_own_code() {
+    let (b, wait) = iteration_loop();
+    // Marks of this test alone: the compiled code's key holds them.
+    let marks = vec![wait + 1, 3];
+    let run = |share: bool| {
+        let options = Options {
+            jit_threshold: 1,
+            jit_share: share,
+            ..Options::strict()
+        };
+        let mut m = machine_with(&b, config(), options);
+        m.set_table(1, table()).expect("table 1");
+        let mut recorder = MarkRecorder {
+            marks: marks.clone(),
+            ..MarkRecorder::default()
+        };
+        let stop = m.run(&mut (), &mut recorder, RunLimits::until(10_000));
+        assert_eq!(stop.reason, StopReason::Halted);
+        (m.jit_stats(), m.arch_state(), recorder.events)
+    };
+    let (first, state, events) = run(true);
+    assert!(first.calls > 0, "{first:?}");
+    let (own, own_state, own_events) = run(false);
+    assert!(own.blocks_compiled > 0, "{own:?}");
+    assert!(own.calls > 0, "{own:?}");
+    assert_eq!(own_state, state);
+    assert_eq!(own_events, events);
+}

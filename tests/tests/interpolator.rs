@@ -443,9 +443,16 @@ fn compiled_code_runs_the_real_microprogram_as_the_interpreter_does() {
                     .expect("machine");
                 (run, meter.iterations)
             };
+            // Not sharing its code with the other tests' machines of the same program on
+            // other threads: while one of them compiles, this one interprets the blocks it
+            // wants compiled (it never waits) and leaves its native code at each of them
+            // every iteration, and it takes up whatever functions they compiled, so the calls
+            // counted below would depend on what they do and when (one CI run counted 6081
+            // calls for 121 781 iterations of arc-xy-cw-50).
             let (native, native_iterations) = go(emu::Options {
                 jit: true,
                 jit_threshold: 1,
+                jit_share: false,
                 ..emu::Options::strict()
             });
             let (interpreted, interpreted_iterations) = go(emu::Options {
