@@ -312,8 +312,7 @@ fn main() -> ExitCode {
             if let Some(o) = &only {
                 jobs.retain(|j| j.name.contains(o.as_str()));
             }
-            let threads =
-                threads.map_or_else(|| interp::suite::job_threads(jobs.len()), |n| n as usize);
+            let threads = threads.map_or_else(interp::suite::job_threads, |n| n as usize);
             println!("{}", interp::suite::header());
             let mut reports = Vec::new();
             for name in profile {

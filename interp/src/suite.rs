@@ -239,11 +239,9 @@ pub fn run_jobs(
         .collect()
 }
 
-/// The main job's threads for this many jobs: one a core, at most one a job.
-pub fn job_threads(jobs: usize) -> usize {
-    std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, jobs.max(1))
+/// The main job's threads: one a core ([`run_suite`] runs no more than there are jobs).
+pub fn job_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// The summary lines of a profile.
