@@ -367,13 +367,26 @@ static RECENT: Mutex<Vec<Arc<Shared>>> = Mutex::new(Vec::new());
 /// The shared code for `key`: a recent one with the same key, else a new one; with `share`
 /// off, a new one of the machine's own that no other machine finds.
 fn shared_for(key: Vec<u8>, share: bool) -> Option<Arc<Shared>> {
+    if !share {
+        return new_shared(key);
+    }
     let mut recent = RECENT.lock().unwrap_or_else(PoisonError::into_inner);
-    if let Some(i) = recent.iter().position(|s| share && s.key == key) {
+    if let Some(i) = recent.iter().position(|s| s.key == key) {
         let s = recent.remove(i);
         recent.push(Arc::clone(&s));
         return Some(s);
     }
-    let s = Arc::new(Shared {
+    let s = new_shared(key)?;
+    if recent.len() >= RECENT_PROGRAMS {
+        recent.remove(0);
+    }
+    recent.push(Arc::clone(&s));
+    Some(s)
+}
+
+/// Empty code for `key`, in a module of its own.
+fn new_shared(key: Vec<u8>) -> Option<Arc<Shared>> {
+    Some(Arc::new(Shared {
         key,
         inner: Mutex::new(Code {
             module: Some(new_module()?),
@@ -382,15 +395,7 @@ fn shared_for(key: Vec<u8>, share: bool) -> Option<Arc<Shared>> {
             compiled: vec![None; MICROSTORE_WORDS].into_boxed_slice(),
             enter: None,
         }),
-    });
-    if !share {
-        return Some(s);
-    }
-    if recent.len() >= RECENT_PROGRAMS {
-        recent.remove(0);
-    }
-    recent.push(Arc::clone(&s));
-    Some(s)
+    }))
 }
 
 /// The key of the machine's compiled code (see [`Shared`]): the counts per turn, the loaded
